@@ -357,6 +357,7 @@ def train_command(
     steps: Annotated[int, typer.Option(min=1)] = 1000,
     batch_size: Annotated[int, typer.Option(min=1)] = 4,
     lr: Annotated[float, typer.Option()] = 1e-4,
+    optimizer: Annotated[str, typer.Option(help="rmsprop (the paper's) or adam.")] = "rmsprop",
     seed: Annotated[int, typer.Option()] = 0,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     precision: Annotated[str, typer.Option(help="fp32 or bf16.")] = "fp32",
@@ -374,13 +375,15 @@ def train_command(
 
     if preset not in PRESETS:
         raise _fail(f"--preset: unknown {preset!r}; choose from {', '.join(PRESETS)}")
+    if optimizer not in ("rmsprop", "adam"):
+        raise _fail(f"--optimizer: rmsprop or adam, got {optimizer!r}")
     if precision not in ("fp32", "bf16"):
         raise _fail(f"--precision: fp32 or bf16, got {precision!r}")
     if device not in ("auto", "cpu", "cuda"):
         raise _fail(f"--device: auto, cpu or cuda, got {device!r}")
     cfg = TrainConfig(
         dataset=str(dataset), split=split, obj_id=obj_id, out=str(out), preset=preset,
-        steps=steps, batch_size=batch_size, lr=lr, seed=seed, device=device,
+        steps=steps, batch_size=batch_size, lr=lr, optimizer=optimizer, seed=seed, device=device,
         precision=precision, checkpoint_every=checkpoint_every, val_split=val_split,
         val_every=val_every, workers=workers,
     )  # fmt: skip
@@ -400,6 +403,155 @@ def train_command(
                    f"sdf {last.sdf:.4f}) in {last.seconds:.0f} s; run in {out}")  # fmt: skip
     else:
         typer.echo(f"nothing to do: {out} has already reached step {steps}")
+
+
+def _intrinsics(text: str):
+    import numpy as np
+
+    try:
+        fx, fy, cx, cy = (float(v) for v in text.split(","))
+    except ValueError:
+        raise _fail(f"--K: expected fx,fy,cx,cy, got {text!r}") from None
+    if fx <= 0 or fy <= 0:
+        raise _fail(f"--K: focal lengths must be positive, got {text!r}")
+    return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+
+
+@app.command("estimate")
+@reports_bad_input
+def estimate_command(
+    run: Annotated[
+        list[Path], typer.Option(help="Run folder of `ncf train`; repeat, one per object.")
+    ],
+    dataset: Annotated[Path | None, typer.Option(help="BOP dataset folder.")] = None,
+    split: Annotated[str, typer.Option(help="Split to estimate.")] = "test",
+    targets: Annotated[
+        Path | None,
+        typer.Option(help="Targets JSON (default: the dataset's test_targets_bop19.json)."),
+    ] = None,
+    out: Annotated[Path | None, typer.Option(help="Results CSV (BOP19) to write.")] = None,
+    image: Annotated[Path | None, typer.Option(help="One RGB image instead of a dataset.")] = None,
+    K: Annotated[str | None, typer.Option("--K", help="fx,fy,cx,cy of --image, pixels.")] = None,
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Pose of --image as JSON.")
+    ] = None,
+    overlay: Annotated[
+        Path | None, typer.Option(help="PNG of --image with the pose drawn on.")
+    ] = None,
+    model: Annotated[
+        Path | None, typer.Option(help="PLY for --overlay (default: the run's dataset model).")
+    ] = None,
+    step_mm: Annotated[float, typer.Option(min=0.5, help="Query voxel edge, mm.")] = 10.0,
+    levels: Annotated[
+        int, typer.Option(min=0, max=4, help="Coarse-to-fine levels (0: dense, the paper).")
+    ] = 0,
+    iterations: Annotated[int, typer.Option(min=1, help="RANSAC hypotheses.")] = 200,
+    early_stop: Annotated[
+        float | None, typer.Option(help="RANSAC early stop at this confidence, e.g. 0.99.")
+    ] = None,
+    depth_range: Annotated[
+        str | None, typer.Option(help="NEAR,FAR camera Z in mm (default: the split's GT range).")
+    ] = None,
+    save_correspondences: Annotated[
+        Path | None, typer.Option(help="Folder for correspondences (for `ncf analyze`).")
+    ] = None,
+    precision: Annotated[str, typer.Option(help="fp32 or bf16.")] = "fp32",
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+) -> None:
+    """Estimate poses: every target of a BOP split (→ results CSV) or one image (→ JSON)."""
+    from ncf.infer import InferenceConfig, PoseEstimator
+
+    if precision not in ("fp32", "bf16"):
+        raise _fail(f"--precision: fp32 or bf16, got {precision!r}")
+    if device not in ("auto", "cpu", "cuda"):
+        raise _fail(f"--device: auto, cpu or cuda, got {device!r}")
+    if device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise _fail("--device cuda: CUDA is not available on this machine")
+    if early_stop is not None and not 0 < early_stop < 1:
+        raise _fail(f"--early-stop: a probability in (0, 1), got {early_stop}")
+    config = InferenceConfig(step_mm=step_mm, levels=levels, iterations=iterations,
+                             confidence=early_stop, precision=precision)  # fmt: skip
+    estimators = {}
+    for path in run:
+        estimator = PoseEstimator.load(path, device=device, config=config)
+        if estimator.obj_id in estimators:
+            raise _fail(f"--run {path}: a second run for obj_id {estimator.obj_id}")
+        estimators[estimator.obj_id] = estimator
+    near_far = _pair(depth_range, "depth-range") if depth_range else None
+    if image is not None:
+        if dataset is not None:
+            raise _fail("--image and --dataset: give one of them")
+        if K is None or near_far is None or json_out is None:
+            raise _fail("--image needs --K, --depth-range and --json")
+        if len(estimators) != 1:
+            raise _fail("--image: give exactly one --run")
+        _estimate_image(next(iter(estimators.values())), run[0], image, _intrinsics(K), near_far,
+                        json_out, overlay, model)  # fmt: skip
+        return
+    if dataset is None or out is None:
+        raise _fail("give --dataset and --out (or --image, --K, --depth-range and --json)")
+    from ncf.estimate_split import estimate_split
+
+    bar = tqdm(desc="estimate", unit="image", disable=not sys.stderr.isatty())
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    try:
+        summary = estimate_split(estimators, dataset, split, out, targets, near_far,
+                                 save_correspondences, progress)  # fmt: skip
+    finally:
+        bar.close()
+    resumed = f" ({summary.skipped_images} done before)" if summary.skipped_images else ""
+    typer.echo(f"{summary.estimates} estimates for {summary.images} images{resumed}, "
+               f"median {summary.seconds_per_image:.2f} s per image → {out}")  # fmt: skip
+
+
+def _estimate_image(estimator, run: Path, image: Path, K, near_far, json_out: Path,
+                    overlay: Path | None, model: Path | None) -> None:  # fmt: skip
+    import json
+
+    from ncf.data.files import write_text
+    from ncf.data.images import read_rgb, write_rgb
+
+    rgb = read_rgb(image)
+    result = estimator.estimate(rgb, K, near_far)
+    content = {
+        "obj_id": estimator.obj_id, "has_pose": result.has_pose, "reason": result.reason,
+        "cam_R_obj": result.cam_R_obj.ravel().tolist(), "cam_t_obj": result.cam_t_obj.tolist(),
+        "score": result.score, "num_correspondences": result.num_correspondences,
+        "num_inliers": result.num_inliers, "num_queries": result.num_queries,
+        "timings": result.timings,
+    }  # fmt: skip
+    write_text(json_out, json.dumps(content, indent=1))
+    if overlay is not None:
+        from ncf.data.ply import read_ply
+        from ncf.viz.overlay import pose_overlay
+
+        path = model or _run_model_path(run, estimator.obj_id)
+        mesh = read_ply(path)
+        write_rgb(overlay, pose_overlay(rgb, mesh, K, (result.cam_R_obj, result.cam_t_obj)
+                                        if result.has_pose else None))  # fmt: skip
+    status = f"{result.num_inliers} inliers of {result.num_correspondences}" if result.has_pose \
+        else result.reason  # fmt: skip
+    typer.echo(f"obj {estimator.obj_id}: {status} in {result.timings['total']:.2f} s → {json_out}")
+
+
+def _run_model_path(run: Path, obj_id: int) -> Path:
+    import json
+
+    from ncf.data.bop_files import model_filename
+
+    dataset = json.loads((run / "config.json").read_text(encoding="utf-8"))["train"]["dataset"]
+    path = Path(dataset) / "models" / model_filename(obj_id)
+    if not path.is_file():
+        raise _fail(f"--overlay: {path} not found; give --model PLY")
+    return path
 
 
 def main() -> None:

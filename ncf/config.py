@@ -106,3 +106,17 @@ def preset(name: str) -> ModelConfig:
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
     return PRESETS[name]
+
+
+def model_config_from_dict(content: dict) -> ModelConfig:
+    """The inverse of ``dataclasses.asdict`` for a :class:`ModelConfig` (a run's config.json);
+    unknown keys raise TypeError, missing ones take their defaults."""
+    field = dict(content.get("field", {}))
+    if "hidden" in field:
+        field["hidden"] = tuple(field["hidden"])
+    return ModelConfig(
+        encoder=EncoderConfig(**content.get("encoder", {})),
+        field=FieldConfig(**field),
+        camera=CameraConfig(**content.get("camera", {})),
+        loss=LossConfig(**content.get("loss", {})),
+    )

@@ -43,6 +43,8 @@ class TrainConfig:
     steps: int = 1000
     batch_size: int = 4
     lr: float = 1e-4
+    optimizer: str = "rmsprop"
+    """rmsprop (the paper's) or adam (learns faster on short CPU budgets)."""
     seed: int = 0
     device: str = "auto"
     """auto (CUDA when present), cpu or cuda."""
@@ -68,6 +70,17 @@ class StepLog:
     coords: float
     sdf: float
     seconds: float
+
+
+OPTIMIZERS = {"rmsprop": torch.optim.RMSprop, "adam": torch.optim.Adam}
+
+
+def make_optimizer(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optimizer:
+    if cfg.optimizer not in OPTIMIZERS:
+        raise DataError(
+            "optimizer", None, f"unknown {cfg.optimizer!r}; choose from {', '.join(OPTIMIZERS)}"
+        )
+    return OPTIMIZERS[cfg.optimizer](model.parameters(), lr=cfg.lr)
 
 
 def _device(name: str) -> torch.device:
@@ -145,14 +158,14 @@ def train(
                               augment_images=cfg.augment, seed=cfg.seed)  # fmt: skip
     torch.manual_seed(cfg.seed)
     model = NCF(model_cfg).to(device)
-    optimizer = torch.optim.RMSprop(model.parameters(), lr=cfg.lr)
+    optimizer = make_optimizer(model, cfg)
     start = 0
     if resume and (out / "state.safetensors").is_file():
         start = load_checkpoint(out, model, optimizer)
     net = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
     targets = _Targets(dataset, device)
     if rank == 0:
-        save_run_config(out, model_cfg, cfg)
+        save_run_config(out, model_cfg, cfg, targets)
     validation = None
     if cfg.val_split is not None:
         validation = ObjectInstances(cfg.dataset, cfg.val_split, cfg.obj_id, model_cfg, cfg.samples,
@@ -247,8 +260,18 @@ def validate(
     }
 
 
-def save_run_config(out: Path, model_cfg: ModelConfig, cfg: TrainConfig) -> None:
-    content = {"model": dataclasses.asdict(model_cfg), "train": dataclasses.asdict(cfg)}
+def save_run_config(out: Path, model_cfg: ModelConfig, cfg: TrainConfig, targets: _Targets) -> None:
+    """config.json: the model and training configs and what inference needs of the object
+    (its id and the coordinate normalisation, mm), so a run is usable without its dataset."""
+    content = {
+        "model": dataclasses.asdict(model_cfg),
+        "train": dataclasses.asdict(cfg),
+        "object": {
+            "obj_id": cfg.obj_id,
+            "coord_centre": targets.centre.tolist(),
+            "coord_half": targets.half.tolist(),
+        },
+    }
     write_text(out / "config.json", json.dumps(content, indent=1, sort_keys=True))
 
 

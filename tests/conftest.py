@@ -44,3 +44,18 @@ def lmo_root() -> Path:
     if not (LMO / "test" / "000002" / "scene_gt.json").is_file():
         pytest.skip(f"real LM-O data not found at {LMO}")
     return LMO
+
+
+@pytest.fixture(scope="session")
+def tiny_run(toy_root, tmp_path_factory) -> Path:
+    """A tiny-preset run trained briefly on the toy dataset's object 1 (a box): enough to have
+    a real run folder, not a good model."""
+    from ncf.config import SampleConfig
+    from ncf.train import TrainConfig, train
+
+    out = tmp_path_factory.mktemp("runs") / "tiny"
+    samples = SampleConfig(near_surface=600, in_sphere=100, in_frustum=100, inside=150, outside=150)
+    train(TrainConfig(dataset=str(toy_root), split="test", obj_id=1, out=str(out), preset="tiny",
+                      steps=20, batch_size=2, lr=1e-3, optimizer="adam", checkpoint_every=20,
+                      samples=samples, augment=False))  # fmt: skip
+    return out

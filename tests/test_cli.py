@@ -2,6 +2,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 from typer.testing import CliRunner
 
 from ncf.cli import app
@@ -89,3 +90,84 @@ def test_synth_bad_input_is_one_line_exit_2(tmp_path):
         (line,) = result.stderr.strip().splitlines()
         assert message in line
     assert not (tmp_path / "o").exists()
+
+
+def test_estimate_a_split_writes_a_results_csv(tiny_run, toy_root, tmp_path):
+    from ncf.data.results import read_results
+
+    out = tmp_path / "res" / "ncf_toy-test.csv"
+    corr = tmp_path / "corr"
+    args = ["estimate", "--run", str(tiny_run), "--dataset", str(toy_root), "--split", "test",
+            "--out", str(out), "--save-correspondences", str(corr)]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    rows = read_results(out)
+    assert all(r.obj_id == 1 for r in rows)
+    assert len({(r.scene_id, r.im_id) for r in rows}) <= 3
+    assert not (out.parent / (out.name + ".partial")).exists()
+    assert len(list(corr.glob("*.safetensors"))) >= 1
+
+
+def test_estimate_resumes_from_the_finished_images(tiny_run, toy_root, tmp_path, monkeypatch):
+    import ncf.estimate_split as split_module
+    from ncf.data.results import read_results
+
+    out = tmp_path / "r.csv"
+    calls = []
+    original = split_module.PoseEstimator.estimate
+
+    def interrupted(self, *args, **kwargs):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(split_module.PoseEstimator, "estimate", interrupted)
+    args = ["estimate", "--run", str(tiny_run), "--dataset", str(toy_root), "--out", str(out)]
+    runner.invoke(app, args)
+    assert not out.exists()  # never a half-written CSV
+    partial = out.with_name("r.csv.partial")
+    assert len(partial.read_text().splitlines()) == 3  # settings + 2 finished images
+    monkeypatch.setattr(split_module.PoseEstimator, "estimate", original)
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "(2 done before)" in result.output
+    assert not partial.exists()
+    assert {r.im_id for r in read_results(out)} <= {0, 1, 2}
+
+
+def test_estimate_one_image_writes_json_and_overlay(tiny_run, toy_root, tmp_path):
+    import json
+
+    image = toy_root / "test" / "000001" / "rgb" / "000000.png"
+    if not image.exists():
+        image = next((toy_root / "test" / "000001" / "rgb").iterdir())
+    args = ["estimate", "--run", str(tiny_run), "--image", str(image), "--K", "300,300,160,120",
+            "--depth-range", "300,800", "--json", str(tmp_path / "p.json"),
+            "--overlay", str(tmp_path / "p.png")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    content = json.loads((tmp_path / "p.json").read_text())
+    assert content["obj_id"] == 1 and len(content["cam_R_obj"]) == 9
+    assert (tmp_path / "p.png").is_file()
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--K", "1,2,3"], "--K"),
+        (["--K", "300,300,160,120", "--depth-range", "800,300"], "--depth-range"),
+        (["--K", "300,300,160,120", "--depth-range", "300,800"], "--json"),
+    ],
+)
+def test_estimate_bad_options_exit_2(tiny_run, toy_root, tmp_path, extra, message):
+    image = next((toy_root / "test" / "000001" / "rgb").iterdir())
+    result = runner.invoke(app, ["estimate", "--run", str(tiny_run), "--image", str(image), *extra])
+    assert result.exit_code == 2
+    assert message in result.output
+
+
+def test_estimate_with_a_folder_that_is_not_a_run_exits_2(tmp_path, toy_root):
+    result = runner.invoke(app, ["estimate", "--run", str(tmp_path), "--dataset", str(toy_root),
+                                 "--out", str(tmp_path / "x.csv")])  # fmt: skip
+    assert result.exit_code == 2 and "config.json" in result.output

@@ -2,7 +2,12 @@
 
 L_y = min over symmetry transforms S of (1/N) Σ 1(|ψ(x_i)| < δ) · Huber(y_i, ȳ_i^S), on normalised
 object coordinates (the Huber of R̄·y + t̄ against x, up to the rotation-invariant scale);
-L_s = (1/N) Σ |clamp(ψ_i, ±δ) − clamp(s_i, ±δ)| in units of sdf_scale (the official code's /50).
+L_s = (1/N) Σ |clamp(ψ_i, ±δ) − clamp(s_i, ±δ)| in units of sdf_scale (the official code's /50),
+computed without the clamp's dead zone: where the prediction lies beyond ±δ on the wrong side of
+the clamped target, the paper's term is constant (no gradient) and a network that once predicts
+"far outside" everywhere stays there — we measured exactly that on LM-O renders (every SDF
+prediction > +25 mm after 100 steps, frozen). We use the distance to the clamped target instead
+there; wherever the paper's term has a gradient the two are equal.
 """
 
 from __future__ import annotations
@@ -42,6 +47,17 @@ def symmetric_targets(
     return shifted @ R_sym[None]  # row vectors: (ȳ − t)ᵀ R = (Rᵀ(ȳ − t))ᵀ
 
 
+def clamped_l1(pred: torch.Tensor, target: torch.Tensor, clamp: float) -> torch.Tensor:
+    """|clamp(pred) − target| for a target already clamped to ±clamp, with a gradient wherever
+    the prediction is wrong: beyond the clamp on the target's side it is 0 (any value past the
+    clamp is right), elsewhere the plain |pred − target| (equal to the clamped form whenever
+    |pred| ≤ clamp)."""
+    over = torch.relu(clamp - pred)  # target at +clamp: pred must reach +clamp
+    under = torch.relu(pred + clamp)  # target at −clamp
+    inner = (pred - target).abs()
+    return torch.where(target >= clamp, over, torch.where(target <= -clamp, under, inner))
+
+
 def ncf_loss(
     outputs: list[FieldOutput],
     sdf_gt: torch.Tensor,
@@ -67,8 +83,7 @@ def ncf_loss(
         ).sum(-1)  # fmt: skip
         per_sym = (per_point * near[:, None]).mean(-1)  # (B, S): (1/N) Σ 1(|ψ| < δ)·H
         coords_total = coords_total + per_sym.min(dim=1).values.mean()
-        pred_sdf = (out.sdf / cfg.sdf_scale).clamp(-clamp, clamp)
-        sdf_total = sdf_total + (pred_sdf - target_sdf).abs().mean()
+        sdf_total = sdf_total + clamped_l1(out.sdf / cfg.sdf_scale, target_sdf, clamp).mean()
     return LossTerms(
         total=coords_total + cfg.sdf_weight * sdf_total, coords=coords_total, sdf=sdf_total
     )

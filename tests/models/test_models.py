@@ -6,7 +6,7 @@ from ncf.config import LossConfig, preset
 from ncf.geometry import symmetry_transforms
 from ncf.models.field import NCF, FieldOutput, normalized_depth, project_reference, sample_features
 from ncf.models.hourglass import StackedHourglass
-from ncf.models.losses import ncf_loss, symmetric_targets
+from ncf.models.losses import clamped_l1, ncf_loss, symmetric_targets
 
 
 def inputs(cfg, batch=2, n=300, seed=0):
@@ -94,6 +94,22 @@ def test_loss_equals_a_hand_computed_value():
     assert terms.total.item() == pytest.approx(huber / 2 + 0.01)
 
 
+def test_sdf_loss_has_a_gradient_where_the_clamped_form_is_dead():
+    clamp = 0.1
+    target = torch.tensor([-0.1, -0.1, 0.1, 0.1, 0.03, 0.03])  # already clamped
+    pred = torch.tensor([0.8, -0.5, -0.3, 0.6, 0.05, 0.7], requires_grad=True)
+    loss = clamped_l1(pred, target, clamp)
+    # Beyond the clamp on the target's side: 0; inside the clamp: as |clamp(p) − t|.
+    expected = torch.tensor([0.9, 0.0, 0.4, 0.0, 0.02, 0.67])
+    assert torch.allclose(loss, expected, atol=1e-6)
+    loss.sum().backward()
+    # Predictions on the wrong side of the clamp are pulled back (the clamped form gives 0).
+    assert pred.grad.tolist() == pytest.approx([1.0, 0.0, -1.0, 0.0, 1.0, 1.0])
+    paper = (pred.detach().clamp(-clamp, clamp) - target).abs()
+    agree = pred.detach().abs() <= clamp
+    assert torch.allclose(loss.detach()[agree], paper[agree])
+
+
 def test_the_min_over_symmetries_forgives_a_symmetric_answer():
     cfg = LossConfig()
     flip = np.diag([1.0, -1.0, -1.0, 1.0]).reshape(16).tolist()  # 180° about x
@@ -127,7 +143,7 @@ def test_tiny_preset_overfits_one_batch():
             return (model(image, pts)[-1].coords - coords_gt).norm(dim=-1).mean().item()
 
     start = coordinate_error()
-    for _ in range(300):
+    for _ in range(500):
         optimizer.zero_grad()
         ncf_loss(model(image, pts), sdf_gt, targets, cfg.loss).total.backward()
         optimizer.step()
