@@ -554,5 +554,64 @@ def _run_model_path(run: Path, obj_id: int) -> Path:
     return path
 
 
+@app.command("visualize")
+@reports_bad_input
+def visualize_command(
+    run: Annotated[Path, typer.Option(help="Run folder of `ncf train`.")],
+    out: Annotated[Path, typer.Option(help="Folder for the pictures.")],
+    dataset: Annotated[
+        Path | None, typer.Option(help="BOP dataset (with --scene-id/--im-id).")
+    ] = None,
+    split: Annotated[str, typer.Option(help="Split of --dataset.")] = "test",
+    scene_id: Annotated[int | None, typer.Option(help="Scene of --dataset.")] = None,
+    im_id: Annotated[int | None, typer.Option(help="Image of --dataset.")] = None,
+    image: Annotated[
+        Path | None, typer.Option(help="An RGB image instead of a dataset view.")
+    ] = None,
+    K: Annotated[str | None, typer.Option("--K", help="fx,fy,cx,cy of --image, pixels.")] = None,
+    depth_range: Annotated[
+        str | None, typer.Option(help="NEAR,FAR mm (default: the split's GT range).")
+    ] = None,
+    model: Annotated[
+        Path | None, typer.Option(help="PLY of the object (default: the run's dataset model).")
+    ] = None,
+) -> None:
+    """Pictures of one estimate: pose overlay, coloured correspondences, reconstructed mesh."""
+    from ncf.data.ply import read_ply
+    from ncf.infer import PoseEstimator
+    from ncf.viz.figures import write_figures
+
+    estimator = PoseEstimator.load(run)
+    gt = None
+    if dataset is not None:
+        from ncf.data.bop import BopDataset
+        from ncf.estimate_split import split_depth_range
+
+        if scene_id is None or im_id is None:
+            raise _fail("--dataset needs --scene-id and --im-id")
+        data = BopDataset(dataset)
+        scene = data.scene(split, scene_id)
+        if im_id not in scene.camera:
+            raise _fail(f"{scene.path / 'scene_camera.json'}: no image {im_id}")
+        rgb, K_matrix = scene.load_rgb(im_id), scene.camera[im_id].K
+        gts = [g for g in (scene.gt or {}).get(im_id, []) if g.obj_id == estimator.obj_id]
+        gt = (gts[0].cam_R_obj, gts[0].cam_t_obj) if gts else None
+        near_far = (
+            _pair(depth_range, "depth-range") if depth_range else split_depth_range(data, split)
+        )
+        mesh_path = model or data.model_path(estimator.obj_id)
+    else:
+        from ncf.data.images import read_rgb
+
+        if image is None or K is None or depth_range is None:
+            raise _fail("give --dataset/--scene-id/--im-id, or --image with --K and --depth-range")
+        rgb, K_matrix = read_rgb(image), _intrinsics(K)
+        near_far = _pair(depth_range, "depth-range")
+        mesh_path = model or _run_model_path(run, estimator.obj_id)
+    figures = write_figures(estimator, rgb, K_matrix, near_far, out, read_ply(mesh_path), gt)
+    for name, path in figures.files.items():
+        typer.echo(f"{name:16s} {path}")
+
+
 def main() -> None:
     app()

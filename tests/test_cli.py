@@ -171,3 +171,14 @@ def test_estimate_with_a_folder_that_is_not_a_run_exits_2(tmp_path, toy_root):
     result = runner.invoke(app, ["estimate", "--run", str(tmp_path), "--dataset", str(toy_root),
                                  "--out", str(tmp_path / "x.csv")])  # fmt: skip
     assert result.exit_code == 2 and "config.json" in result.output
+
+
+def test_visualize_writes_the_pictures(tiny_run, toy_root, tmp_path):
+    from ncf.data.images import read_rgb
+
+    args = ["visualize", "--run", str(tiny_run), "--dataset", str(toy_root), "--scene-id", "1",
+            "--im-id", "0", "--out", str(tmp_path / "fig")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    for name in ("input", "overlay", "correspondences"):
+        assert read_rgb(tmp_path / "fig" / f"{name}.png").shape == (240, 320, 3)

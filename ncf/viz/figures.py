@@ -1,0 +1,71 @@
+"""All pictures of one estimate in a folder: the pose overlay, the coloured correspondences and
+the reconstructed mesh (PLY + two renders). Used by ``ncf visualize`` and the demo report."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ncf.data.images import write_rgb
+from ncf.data.mesh import Mesh, bounding_box
+from ncf.data.ply import write_ply
+from ncf.infer import PoseEstimate, PoseEstimator
+from ncf.viz.overlay import correspondence_overlay, pose_overlay
+from ncf.viz.reconstruction import predicted_mesh, render_views
+
+
+@dataclass
+class Figures:
+    estimate: PoseEstimate
+    files: dict[str, Path]
+    """name → path: input, overlay, correspondences, and (when a surface was found) mesh,
+    mesh_camera, mesh_novel."""
+
+
+def write_figures(
+    estimator: PoseEstimator,
+    rgb: np.ndarray,
+    K: np.ndarray,
+    depth_range: tuple[float, float],
+    out_dir: str | Path,
+    model: Mesh,
+    gt: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Figures:
+    """Estimates the pose in ``rgb`` and writes its pictures to ``out_dir``.
+
+    Args:
+        model: the object's mesh (object frame, mm), for the contours and the colour scale.
+        gt: the GT pose (cam_R_obj, cam_t_obj), drawn in green when given.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    estimate = estimator.estimate(rgb, K, depth_range, return_correspondences=True)
+    pose = (estimate.cam_R_obj, estimate.cam_t_obj) if estimate.has_pose else None
+    lo, size = bounding_box(model.vertices)
+    files = {"input": out / "input.png", "overlay": out / "overlay.png"}
+    write_rgb(files["input"], rgb)
+    write_rgb(files["overlay"], pose_overlay(rgb, model, K, pose, gt))
+    corr = estimate.correspondences
+    files["correspondences"] = out / "correspondences.png"
+    write_rgb(
+        files["correspondences"],
+        correspondence_overlay(rgb, K, corr.pts_cam, corr.pts_obj, lo, size)
+        if corr is not None
+        else correspondence_overlay(rgb, K, np.zeros((0, 3)), np.zeros((0, 3)), lo, size),
+    )
+    if corr is not None and len(corr.pts_cam):
+        maps = estimator.features(rgb, K)
+        mesh = predicted_mesh(lambda p: estimator.field(maps, p), corr.pts_cam, lo, size)
+        if mesh is not None:
+            files["mesh"] = out / "mesh.ply"
+            write_ply(files["mesh"], mesh)
+            camera_view, novel_view = render_views(mesh, K, rgb.shape[1], rgb.shape[0])
+            files["mesh_camera"], files["mesh_novel"] = (
+                out / "mesh_camera.png",
+                out / "mesh_novel.png",
+            )
+            write_rgb(files["mesh_camera"], camera_view)
+            write_rgb(files["mesh_novel"], novel_view)
+    return Figures(estimate, files)
