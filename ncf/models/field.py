@@ -28,6 +28,9 @@ class FieldOutput:
     inside: torch.Tensor
 
 
+OUTPUT_INIT_SCALE = 0.01
+
+
 class CorrespondenceField(nn.Module):
     """PIFu's SurfaceClassifier: (B, D + 1, N) → (B, 4, N); 1×1 convolutions with the input
     concatenated again before every layer but the first, LeakyReLU after all but the last."""
@@ -40,6 +43,13 @@ class CorrespondenceField(nn.Module):
             for i in range(len(widths) - 1)
         )
         self.slope = cfg.leaky_slope
+        # Start near s = 0 and y = the box centre: with the default init the output layer sees
+        # the raw depth input (≈ z/f, up to ~5) and tanh saturates (|s| ≈ 25–48 mm for most
+        # points), beyond the δ = 5 mm clamp of the loss, where the paper's clamped L1 gives no
+        # gradient; measured on LM-O renders, training then never left "far outside".
+        with torch.no_grad():
+            self.layers[-1].weight.mul_(OUTPUT_INIT_SCALE)
+            self.layers[-1].bias.zero_()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         y = x
