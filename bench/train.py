@@ -16,26 +16,12 @@ import time
 
 import numpy as np
 import torch
+from _common import matmul_rate
 from torch.utils.flop_counter import FlopCounterMode
 
 from ncf.config import preset
 from ncf.models.field import NCF
 from ncf.models.losses import ncf_loss, symmetric_targets
-
-
-def matmul_rate(dtype: torch.dtype, device: str, n: int = 2048, repeats: int = 10) -> float:
-    """GFLOP/s of an n × n matmul, median of ``repeats``."""
-    a = torch.randn(n, n, device=device, dtype=dtype)
-    b = torch.randn(n, n, device=device, dtype=dtype)
-    a @ b
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        a @ b
-        if device == "cuda":
-            torch.cuda.synchronize()
-        times.append(time.perf_counter() - start)
-    return 2 * n**3 / np.median(times) / 1e9
 
 
 def step_fn(name: str, precision: str, device: str, batch: int = 4, points: int = 5000):

@@ -354,6 +354,9 @@ def train_command(
     obj_id: Annotated[int, typer.Option(help="The object to train for.")],
     out: Annotated[Path, typer.Option(help="Run folder (weights, config, state, log).")],
     preset: Annotated[str, typer.Option(help="paper, small or tiny.")] = "small",
+    method: Annotated[
+        str, typer.Option(help="ncf, or the 2D-3D baselines bl-full / bl-visib.")
+    ] = "ncf",
     steps: Annotated[int, typer.Option(min=1)] = 1000,
     batch_size: Annotated[int, typer.Option(min=1)] = 4,
     lr: Annotated[float, typer.Option()] = 1e-4,
@@ -375,6 +378,8 @@ def train_command(
 
     if preset not in PRESETS:
         raise _fail(f"--preset: unknown {preset!r}; choose from {', '.join(PRESETS)}")
+    if method not in ("ncf", "bl-full", "bl-visib"):
+        raise _fail(f"--method: ncf, bl-full or bl-visib, got {method!r}")
     if optimizer not in ("rmsprop", "adam"):
         raise _fail(f"--optimizer: rmsprop or adam, got {optimizer!r}")
     if precision not in ("fp32", "bf16"):
@@ -383,8 +388,8 @@ def train_command(
         raise _fail(f"--device: auto, cpu or cuda, got {device!r}")
     cfg = TrainConfig(
         dataset=str(dataset), split=split, obj_id=obj_id, out=str(out), preset=preset,
-        steps=steps, batch_size=batch_size, lr=lr, optimizer=optimizer, seed=seed, device=device,
-        precision=precision, checkpoint_every=checkpoint_every, val_split=val_split,
+        method=method, steps=steps, batch_size=batch_size, lr=lr, optimizer=optimizer, seed=seed,
+        device=device, precision=precision, checkpoint_every=checkpoint_every, val_split=val_split,
         val_every=val_every, workers=workers,
     )  # fmt: skip
     bar = tqdm(total=steps, desc="train", unit="step", disable=not sys.stderr.isatty())
@@ -459,7 +464,8 @@ def estimate_command(
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
 ) -> None:
     """Estimate poses: every target of a BOP split (→ results CSV) or one image (→ JSON)."""
-    from ncf.infer import InferenceConfig, PoseEstimator
+    from ncf.infer import InferenceConfig
+    from ncf.infer_baseline import load_estimator
 
     if precision not in ("fp32", "bf16"):
         raise _fail(f"--precision: fp32 or bf16, got {precision!r}")
@@ -476,7 +482,7 @@ def estimate_command(
                              confidence=early_stop, precision=precision)  # fmt: skip
     estimators = {}
     for path in run:
-        estimator = PoseEstimator.load(path, device=device, config=config)
+        estimator = load_estimator(path, device=device, config=config)
         if estimator.obj_id in estimators:
             raise _fail(f"--run {path}: a second run for obj_id {estimator.obj_id}")
         estimators[estimator.obj_id] = estimator
@@ -578,10 +584,10 @@ def visualize_command(
 ) -> None:
     """Pictures of one estimate: pose overlay, coloured correspondences, reconstructed mesh."""
     from ncf.data.ply import read_ply
-    from ncf.infer import PoseEstimator
+    from ncf.infer_baseline import load_estimator
     from ncf.viz.figures import write_figures
 
-    estimator = PoseEstimator.load(run)
+    estimator = load_estimator(run)
     gt = None
     if dataset is not None:
         from ncf.data.bop import BopDataset

@@ -76,6 +76,9 @@ class SampleConfig:
     sdf: str = "ray"
     """"ray": distance along the camera ray to the nearest surface crossing (the paper's);
     "3d": the ordinary distance to the surface. Negative inside in both."""
+    mask_pixels: int = 2_500
+    other_pixels: int = 2_500
+    """The baseline's training pixels per image: in the GT mask, and anywhere else."""
 
 
 @dataclass(frozen=True)

@@ -174,7 +174,8 @@ def estimate_split(
                 if correspondences_dir is not None and corr is not None:
                     path = correspondence_path(correspondences_dir, scene_id, im_id, target.obj_id)
                     path.parent.mkdir(parents=True, exist_ok=True)
-                    save_correspondences(path, corr.pts_cam, corr.pts_obj)
+                    points = corr.pts_cam if corr.pts_cam is not None else corr.uv
+                    save_correspondences(path, points, corr.pts_obj)
             seconds = time.perf_counter() - began
             times.append(seconds)
             for row in rows:

@@ -31,13 +31,16 @@ from ncf.models.field import NCF
 
 @dataclass
 class Correspondences:
-    """pts_cam (N, 3) query points x, mm; pts_obj (N, 3) predicted object coordinates y, mm;
-    sdf (N,) predicted signed distance s, mm; inliers (N,) bool under the returned pose."""
+    """NCF: pts_cam (N, 3) query points x, mm; pts_obj (N, 3) predicted object coordinates y,
+    mm; sdf (N,) predicted signed distance s, mm; inliers (N,) bool under the returned pose.
+    Baselines: uv (N, 2) input-image pixel coordinates instead of pts_cam (which is then None)
+    and the probability q in place of sdf."""
 
-    pts_cam: np.ndarray
+    pts_cam: np.ndarray | None
     pts_obj: np.ndarray
     sdf: np.ndarray
     inliers: np.ndarray
+    uv: np.ndarray | None = None
 
 
 @dataclass
@@ -73,6 +76,9 @@ class InferenceConfig:
     :func:`ncf.geometry.grid_search.safe_levels`."""
     iterations: int = 200
     threshold_mm: float = 20.0
+    """Kabsch-RANSAC inlier distance τ (NCF)."""
+    threshold_px: float = 4.0
+    """PnP-RANSAC inlier reprojection error τ_2D (baselines), pixels of the input image."""
     confidence: float | None = None
     """RANSAC early stop at this success probability (None: all iterations, the paper)."""
     chunk: int = 32_768
@@ -93,7 +99,7 @@ class PoseEstimator:
 
     def __init__(
         self,
-        model: NCF,
+        model: torch.nn.Module,
         obj_id: int,
         coord_centre: np.ndarray,
         coord_half: np.ndarray,
@@ -125,7 +131,7 @@ class PoseEstimator:
             obj_id, centre, half = int(obj["obj_id"]), obj["coord_centre"], obj["coord_half"]
         except (ValueError, KeyError, TypeError) as error:
             raise DataError(config_path, None, f"not a run config ({error})") from None
-        model = NCF(model_cfg)
+        model = cls.network(model_cfg)
         try:
             weights = load_file(str(weights_path))
         except Exception as error:  # safetensors raises its own types for foreign files
@@ -138,6 +144,10 @@ class PoseEstimator:
         if device == "auto":
             device = "cuda" if torch.cuda.is_available() else "cpu"
         return cls(model, obj_id, np.array(centre), np.array(half), torch.device(device), config)
+
+    @staticmethod
+    def network(model_cfg: ModelConfig) -> torch.nn.Module:
+        return NCF(model_cfg)
 
     # -- the steps ----------------------------------------------------------------------------
 

@@ -23,12 +23,12 @@ import torch.distributed as dist
 from safetensors.torch import load_file, save_file
 
 from ncf.config import ModelConfig, SampleConfig, preset
-from ncf.data.dataset import Batch, ObjectInstances, collate, coordinate_normalization
+from ncf.data.dataset import ObjectInstances, coordinate_normalization
 from ncf.data.files import atomic_path, write_text
 from ncf.errors import DataError
 from ncf.geometry.symmetry import symmetry_transforms
-from ncf.models.field import NCF
-from ncf.models.losses import LossTerms, ncf_loss, symmetric_targets
+from ncf.methods import METHODS, Method
+from ncf.models.losses import LossTerms, symmetric_targets
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,8 @@ class TrainConfig:
     obj_id: int
     out: str
     preset: str = "small"
+    method: str = "ncf"
+    """ncf, or the paper's 2D-3D baselines bl-full / bl-visib (full or visible GT mask)."""
     steps: int = 1000
     batch_size: int = 4
     lr: float = 1e-4
@@ -131,11 +133,11 @@ class _StepSampler(torch.utils.data.Sampler):
             yield [(epoch, int(i)) for i in chunk]
 
 
-def _batches(dataset: ObjectInstances, cfg: TrainConfig, start_step: int, rank: int, world: int):
-    """Yields (step, Batch) from ``start_step`` on (see :class:`_StepSampler`)."""
+def _batches(dataset, method: Method, cfg: TrainConfig, start_step: int, rank: int, world: int):
+    """Yields (step, batch) from ``start_step`` on (see :class:`_StepSampler`)."""
     sampler = _StepSampler(len(dataset), cfg, start_step, rank, world)
     loader = torch.utils.data.DataLoader(
-        dataset, batch_sampler=sampler, collate_fn=collate, num_workers=cfg.workers,
+        dataset, batch_sampler=sampler, collate_fn=method.collate, num_workers=cfg.workers,
         persistent_workers=False,
     )  # fmt: skip
     yield from enumerate(loader, start=start_step)
@@ -154,10 +156,13 @@ def train(
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     model_cfg = preset(cfg.preset)
     out = Path(cfg.out)
-    dataset = ObjectInstances(cfg.dataset, cfg.split, cfg.obj_id, model_cfg, cfg.samples,
-                              augment_images=cfg.augment, seed=cfg.seed)  # fmt: skip
+    if cfg.method not in METHODS:
+        raise DataError("method", None, f"unknown {cfg.method!r}; choose from {', '.join(METHODS)}")
+    method = METHODS[cfg.method]
+    dataset = method.dataset(cfg.dataset, cfg.split, cfg.obj_id, model_cfg, cfg.samples,
+                             cfg.augment, cfg.seed)  # fmt: skip
     torch.manual_seed(cfg.seed)
-    model = NCF(model_cfg).to(device)
+    model = method.model(model_cfg).to(device)
     optimizer = make_optimizer(model, cfg)
     start = 0
     if resume and (out / "state.safetensors").is_file():
@@ -168,12 +173,16 @@ def train(
         save_run_config(out, model_cfg, cfg, targets)
     validation = None
     if cfg.val_split is not None:
-        validation = ObjectInstances(cfg.dataset, cfg.val_split, cfg.obj_id, model_cfg, cfg.samples,
-                                     augment_images=False, seed=cfg.seed + 1)  # fmt: skip
+        validation = method.dataset(cfg.dataset, cfg.val_split, cfg.obj_id, model_cfg,
+                                    cfg.samples, False, cfg.seed + 1)  # fmt: skip
     logs: list[StepLog] = []
     began = time.perf_counter()
-    for step, batch in _batches(dataset, cfg, start, rank, world):
-        terms = _step(net, optimizer, batch.to(device), targets, model_cfg, cfg.precision)
+    for step, batch in _batches(dataset, method, cfg, start, rank, world):
+        optimizer.zero_grad(set_to_none=True)
+        terms = method.loss(net, batch.to(device), targets, model_cfg, cfg.precision)
+        terms.total.backward()
+        optimizer.step()
+        terms = LossTerms(terms.total.detach(), terms.coords.detach(), terms.sdf.detach())
         if world > 1:  # report the mean over processes
             values = torch.stack([terms.total, terms.coords, terms.sdf]).detach()
             dist.all_reduce(values)
@@ -191,24 +200,11 @@ def train(
             and rank == 0
             and (log.step % cfg.val_every == 0 or log.step == cfg.steps)
         ):
-            errors = validate(model, validation, targets, model_cfg, cfg, device)
+            errors = validate(model, method, validation, targets, model_cfg, cfg, device)
             _append_csv(out / "val.csv", {"step": log.step, **errors})
     if world > 1:
         dist.barrier()
     return logs
-
-
-def _step(net, optimizer, batch: Batch, targets: _Targets, model_cfg: ModelConfig, precision: str):
-    optimizer.zero_grad(set_to_none=True)
-    device_type = batch.image.device.type
-    with torch.autocast(device_type, dtype=torch.bfloat16, enabled=precision == "bf16"):
-        outputs = net(batch.image, batch.pts_cam)
-    for out in outputs:  # the loss in fp32 whatever the forward ran in
-        out.sdf, out.coords = out.sdf.float(), out.coords.float()
-    terms = ncf_loss(outputs, batch.sdf, targets(batch.coords_mm), model_cfg.loss)
-    terms.total.backward()
-    optimizer.step()
-    return LossTerms(terms.total.detach(), terms.coords.detach(), terms.sdf.detach())
 
 
 def _append_log(path: Path, log: StepLog) -> None:
@@ -228,36 +224,25 @@ def _append_csv(path: Path, row: dict) -> None:
 
 @torch.no_grad()
 def validate(
-    model: NCF,
+    model: torch.nn.Module,
+    method: Method,
     dataset: ObjectInstances,
     targets: _Targets,
     model_cfg: ModelConfig,
     cfg: TrainConfig,
     device: torch.device,
 ) -> dict[str, float]:
-    """Mean errors on the first ``val_examples`` held-out examples, last stack:
-    ``coord_error_mm`` — ‖ŷ − ȳ^S‖ of the near-surface points (|SDF| < δ), for the symmetry S
-    that fits best per example — and ``sdf_error_mm`` — |clamp(ŝ) − clamp(s)| over all points."""
+    """Mean errors (:meth:`Method.errors`) on the first ``val_examples`` held-out examples."""
     model.eval()
-    coord_errors, sdf_errors = [], []
-    clamp = model_cfg.loss.sdf_clamp
-    for start in range(0, min(cfg.val_examples, len(dataset)), cfg.batch_size):
-        keys = range(start, min(start + cfg.batch_size, cfg.val_examples, len(dataset)))
-        batch = collate([dataset[(0, i)] for i in keys]).to(device)
-        out = model(batch.image, batch.pts_cam)[-1]
-        pred_mm = out.coords.float() * targets.half + targets.centre  # (B, N, 3)
-        sym_mm = symmetric_targets(batch.coords_mm, targets.R, targets.t)  # (B, S, N, 3)
-        near = batch.sdf.abs() < clamp
-        dist = (pred_mm[:, None] - sym_mm).norm(dim=-1)  # (B, S, N)
-        per_sym = (dist * near[:, None]).sum(-1) / near.sum(-1).clamp_min(1)[:, None]
-        coord_errors += per_sym.min(dim=1).values.tolist()
-        sdf_pred = out.sdf.float().clamp(-clamp, clamp)
-        sdf_errors += (sdf_pred - batch.sdf.clamp(-clamp, clamp)).abs().mean(-1).tolist()
+    errors: dict[str, list[float]] = {}
+    count = min(cfg.val_examples, len(dataset))
+    for start in range(0, count, cfg.batch_size):
+        keys = range(start, min(start + cfg.batch_size, count))
+        batch = method.collate([dataset[(0, i)] for i in keys]).to(device)
+        for name, values in method.errors(model, batch, targets, model_cfg).items():
+            errors.setdefault(name, []).extend(values)
     model.train()
-    return {
-        "coord_error_mm": float(np.mean(coord_errors)),
-        "sdf_error_mm": float(np.mean(sdf_errors)),
-    }
+    return {name: float(np.mean(values)) for name, values in errors.items()}
 
 
 def save_run_config(out: Path, model_cfg: ModelConfig, cfg: TrainConfig, targets: _Targets) -> None:

@@ -59,3 +59,17 @@ def tiny_run(toy_root, tmp_path_factory) -> Path:
                       steps=20, batch_size=2, lr=1e-3, optimizer="adam", checkpoint_every=20,
                       samples=samples, augment=False))  # fmt: skip
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_baseline_run(toy_root, tmp_path_factory) -> Path:
+    """A briefly trained tiny BL-visib run on the toy dataset's object 1."""
+    from ncf.config import SampleConfig
+    from ncf.train import TrainConfig, train
+
+    out = tmp_path_factory.mktemp("runs") / "tiny_bl"
+    train(TrainConfig(dataset=str(toy_root), split="test", obj_id=1, out=str(out), preset="tiny",
+                      method="bl-visib", steps=20, batch_size=2, lr=1e-3, optimizer="adam",
+                      checkpoint_every=20, augment=False,
+                      samples=SampleConfig(mask_pixels=300, other_pixels=300)))  # fmt: skip
+    return out

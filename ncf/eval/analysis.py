@@ -26,6 +26,7 @@ from ncf.geometry.symmetry import symmetry_transforms
 #: Five bins of the visible fraction, as in the paper's Fig. 3.
 VISIBILITY_EDGES = np.linspace(0.0, 1.0, 6)
 INLIER_THRESHOLD = 20.0  # mm, the RANSAC τ
+INLIER_THRESHOLD_PX = 4.0  # px, the PnP-RANSAC τ_2D (baselines)
 SURFACE_DISTANCE = 5.0  # mm: a query point "at the surface" (the SDF clamp δ)
 VISIBLE_TOLERANCE = 15.0  # mm: in front of the measured depth (the BOP visibility δ)
 
@@ -34,26 +35,32 @@ def correspondence_path(folder: str | Path, scene_id: int, im_id: int, obj_id: i
     return Path(folder) / f"{scene_id:06d}_{im_id:06d}_{obj_id:06d}.safetensors"
 
 
-def save_correspondences(path: str | Path, pts_cam: np.ndarray, pts_obj: np.ndarray) -> None:
-    """Writes (N, 3) query points and predicted object coordinates, mm (atomically)."""
+def save_correspondences(path: str | Path, points: np.ndarray, pts_obj: np.ndarray) -> None:
+    """Writes correspondences atomically: ``points`` (N, 3) query points x, mm (NCF: 3D-3D), or
+    (N, 2) input-image pixel coordinates (the baselines: 2D-3D), and (N, 3) predicted object
+    coordinates y, mm."""
+    points = np.asarray(points, np.float32)
+    name = "pts_cam" if points.ndim == 2 and points.shape[1] == 3 else "uv"
     with atomic_path(path) as tmp:
-        tensors = {
-            "pts_cam": np.asarray(pts_cam, np.float32),
-            "pts_obj": np.asarray(pts_obj, np.float32),
-        }
-        save_file(tensors, str(tmp))
+        save_file({name: points, "pts_obj": np.asarray(pts_obj, np.float32)}, str(tmp))
 
 
 def load_correspondences(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(pts_cam (N, 3), pts_obj (N, 3)) float64; safetensors holds no code to run."""
+    """(points, pts_obj (N, 3)) float64; points is (N, 3) x in mm or (N, 2) pixels (see
+    :func:`save_correspondences`). safetensors holds no code to run."""
     try:
         tensors = load_file(str(path))
-        cam, obj = tensors["pts_cam"], tensors["pts_obj"]
+        obj = tensors["pts_obj"]
+        points = tensors["pts_cam"] if "pts_cam" in tensors else tensors["uv"]
     except Exception as err:  # safetensors raises its own error types for corrupt files
         raise DataError(path, None, f"not a correspondence file: {err}") from None
-    if cam.shape != obj.shape or cam.ndim != 2 or cam.shape[1] != 3:
-        raise DataError(path, "pts_cam", f"shapes {cam.shape} and {obj.shape}, need (N, 3) both")
-    return cam.astype(np.float64), obj.astype(np.float64)
+    width = 3 if "pts_cam" in tensors else 2
+    if points.ndim != 2 or points.shape[1] != width or obj.shape != (len(points), 3):
+        name = "pts_cam" if width == 3 else "uv"
+        raise DataError(
+            path, name, f"shapes {points.shape} and {obj.shape}, need (N, {width}) and (N, 3)"
+        )
+    return points.astype(np.float64), obj.astype(np.float64)
 
 
 def _bin_of(fract: float) -> int:
@@ -84,7 +91,9 @@ def inlier_fractions(dataset_root: str | Path, split: str, folder: str | Path) -
     A correspondence (x, y) is an inlier when min over the symmetries of ‖R̄·S·y + t̄ − x‖ < 20
     mm. It is at the surface when x lies within 5 mm of the GT-posed model, and visible when x is
     in front of the test depth at its pixel (+15 mm) — or, without depth, inside the GT visible
-    mask. The GT instance is the most visible one of the object in the image.
+    mask. A 2D-3D correspondence (u, y) of a baseline is an inlier when the reprojection error of
+    R̄·S·y + t̄ is < 4 px; it is at the surface / visible when u lies in the full / visible mask.
+    The GT instance is the most visible one of the object in the image.
     """
     ds = BopDataset(dataset_root)
     files = sorted(Path(folder).glob("*.safetensors"))
@@ -115,11 +124,20 @@ def inlier_fractions(dataset_root: str | Path, split: str, folder: str | Path) -
         R = gt.cam_R_obj @ R_s
         t = t_s @ gt.cam_R_obj.T + gt.cam_t_obj
         moved = np.einsum("sij,nj->sni", R, y) + t[:, None]
-        residual = np.linalg.norm(moved - x, axis=-1).min(axis=0)
-        inlier = residual < INLIER_THRESHOLD
-        if obj_id not in meshes:
-            meshes[obj_id] = ds.load_model(obj_id)
-        at_surface, visible = _surface_and_visibility(meshes[obj_id], scene, im_id, gt_id, gt, x)
+        if x.shape[1] == 2:  # 2D-3D (baselines): reprojection error, the masks say where
+            K = scene.camera[im_id].K
+            uv = moved @ K.T
+            residual = np.linalg.norm(uv[..., :2] / uv[..., 2:] - x, axis=-1).min(axis=0)
+            inlier = residual < INLIER_THRESHOLD_PX
+            at_surface, visible = _pixels_on_masks(scene, im_id, gt_id, x)
+        else:
+            residual = np.linalg.norm(moved - x, axis=-1).min(axis=0)
+            inlier = residual < INLIER_THRESHOLD
+            if obj_id not in meshes:
+                meshes[obj_id] = ds.load_model(obj_id)
+            at_surface, visible = _surface_and_visibility(
+                meshes[obj_id], scene, im_id, gt_id, gt, x
+            )
         b = _bin_of(fract)
         per_bin[b][0].append(inlier.mean())
         if visible is None:
@@ -139,6 +157,21 @@ def inlier_fractions(dataset_root: str | Path, split: str, folder: str | Path) -
         invisible=[mean(b[2]) for b in per_bin],
         counts=[len(b[0]) for b in per_bin],
     )
+
+
+def _pixels_on_masks(scene, im_id, gt_id, uv):
+    """For 2D points: (in the full GT silhouette, in the visible mask); None without masks."""
+    full = scene.load_mask(im_id, gt_id)
+    visib = scene.load_mask(im_id, gt_id, visible=True)
+    if full is None or visib is None:
+        return np.ones(len(uv), bool), None
+    px = np.floor(uv).astype(int)
+    h, w = full.shape
+    inside = (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
+    at_surface, visible = np.zeros(len(uv), bool), np.zeros(len(uv), bool)
+    at_surface[inside] = full[px[inside, 1], px[inside, 0]]
+    visible[inside] = visib[px[inside, 1], px[inside, 0]]
+    return at_surface, visible
 
 
 def _surface_and_visibility(mesh, scene, im_id, gt_id, gt, x):

@@ -32,12 +32,13 @@ OUTPUT_INIT_SCALE = 0.01
 
 
 class CorrespondenceField(nn.Module):
-    """PIFu's SurfaceClassifier: (B, D + 1, N) → (B, 4, N); 1×1 convolutions with the input
-    concatenated again before every layer but the first, LeakyReLU after all but the last."""
+    """PIFu's SurfaceClassifier: (B, D, N) → (B, out_channels, N) raw outputs; 1×1 convolutions
+    with the input concatenated again before every layer but the first, LeakyReLU after all but
+    the last. f_NCF: D = C + 1 (features + depth), 4 outputs; f_BL: D = C, 5 outputs."""
 
-    def __init__(self, in_channels: int, cfg: FieldConfig) -> None:
+    def __init__(self, in_channels: int, cfg: FieldConfig, out_channels: int = 4) -> None:
         super().__init__()
-        widths = [in_channels, *cfg.hidden, 4]
+        widths = [in_channels, *cfg.hidden, out_channels]
         self.layers = nn.ModuleList(
             nn.Conv1d(widths[i] + (in_channels if i > 0 else 0), widths[i + 1], 1)
             for i in range(len(widths) - 1)
@@ -57,7 +58,7 @@ class CorrespondenceField(nn.Module):
             y = layer(y if i == 0 else torch.cat([y, x], dim=1))
             if i < len(self.layers) - 1:
                 y = F.leaky_relu(y, self.slope)
-        return torch.cat([torch.tanh(y[:, :1]), y[:, 1:]], dim=1)
+        return y
 
 
 def project_reference(pts_cam: torch.Tensor, camera: CameraConfig) -> torch.Tensor:
@@ -108,8 +109,9 @@ class NCF(nn.Module):
         depth = normalized_depth(pts_cam, uv, camera)[:, None, :].to(features.dtype)
         out = self.field(torch.cat([features, depth], dim=1))
         scale = self.cfg.loss.sdf_scale
+        sdf = torch.tanh(out[:, 0]) * scale
         # Outside the image nothing is known: say "far outside" (the official code does so too).
-        sdf = torch.where(inside, out[:, 0] * scale, torch.full_like(out[:, 0], scale))
+        sdf = torch.where(inside, sdf, torch.full_like(sdf, scale))
         return FieldOutput(sdf=sdf, coords=out[:, 1:].transpose(1, 2), inside=inside)
 
     def forward(self, image: torch.Tensor, pts_cam: torch.Tensor) -> list[FieldOutput]:

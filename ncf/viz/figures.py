@@ -49,13 +49,13 @@ def write_figures(
     write_rgb(files["overlay"], pose_overlay(rgb, model, K, pose, gt))
     corr = estimate.correspondences
     files["correspondences"] = out / "correspondences.png"
-    write_rgb(
-        files["correspondences"],
-        correspondence_overlay(rgb, K, corr.pts_cam, corr.pts_obj, lo, size)
-        if corr is not None
-        else correspondence_overlay(rgb, K, np.zeros((0, 3)), np.zeros((0, 3)), lo, size),
-    )
-    if corr is not None and len(corr.pts_cam):
+    if corr is None:
+        points, pts_obj = np.zeros((0, 3)), np.zeros((0, 3))
+    else:  # 3D query points (NCF) or pixels (baselines)
+        points = corr.pts_cam if corr.pts_cam is not None else corr.uv
+        pts_obj = corr.pts_obj
+    write_rgb(files["correspondences"], correspondence_overlay(rgb, K, points, pts_obj, lo, size))
+    if corr is not None and corr.pts_cam is not None and len(corr.pts_cam):
         maps = estimator.features(rgb, K)
         mesh = predicted_mesh(lambda p: estimator.field(maps, p), corr.pts_cam, lo, size)
         if mesh is not None:

@@ -60,14 +60,18 @@ def correspondence_overlay(
     size: np.ndarray,
 ) -> np.ndarray:
     """(H, W, 3) uint8: the image in grey with each correspondence drawn at the projection of its
-    query point x, coloured by its predicted object coordinates y; nearer points drawn last."""
+    query point x (N, 3) — or at its pixel, for (N, 2) 2D points — coloured by its predicted
+    object coordinates y; nearer points drawn last."""
     grey = cv2.cvtColor(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), cv2.COLOR_GRAY2RGB)
     out = (grey.astype(np.float32) * 0.5).astype(np.uint8)
     if len(pts_cam) == 0:
         return out
     colours = coordinate_colours(pts_obj, lo, size)
-    uv = project(np.asarray(pts_cam, np.float64), K)
-    order = np.argsort(-pts_cam[:, 2])  # far first
+    pts_cam = np.asarray(pts_cam, np.float64)
+    if pts_cam.shape[1] == 2:
+        uv, order = pts_cam, np.arange(len(pts_cam))
+    else:
+        uv, order = project(pts_cam, K), np.argsort(-pts_cam[:, 2])  # far first
     height, width = rgb.shape[:2]
     radius = max(1, round(min(width, height) / 240))
     for i in order:
