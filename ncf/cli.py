@@ -357,6 +357,9 @@ def train_command(
     method: Annotated[
         str, typer.Option(help="ncf, or the 2D-3D baselines bl-full / bl-visib.")
     ] = "ncf",
+    depth_input: Annotated[
+        str, typer.Option(help="standardized (default, learns faster) or raw (the paper's z/f).")
+    ] = "standardized",
     steps: Annotated[int, typer.Option(min=1)] = 1000,
     batch_size: Annotated[int, typer.Option(min=1)] = 4,
     lr: Annotated[float, typer.Option()] = 1e-4,
@@ -378,6 +381,8 @@ def train_command(
 
     if preset not in PRESETS:
         raise _fail(f"--preset: unknown {preset!r}; choose from {', '.join(PRESETS)}")
+    if depth_input not in ("standardized", "raw"):
+        raise _fail(f"--depth-input: standardized or raw, got {depth_input!r}")
     if method not in ("ncf", "bl-full", "bl-visib"):
         raise _fail(f"--method: ncf, bl-full or bl-visib, got {method!r}")
     if optimizer not in ("rmsprop", "adam"):
@@ -388,7 +393,7 @@ def train_command(
         raise _fail(f"--device: auto, cpu or cuda, got {device!r}")
     cfg = TrainConfig(
         dataset=str(dataset), split=split, obj_id=obj_id, out=str(out), preset=preset,
-        method=method, steps=steps, batch_size=batch_size, lr=lr, optimizer=optimizer, seed=seed,
+        method=method, depth_input=depth_input, steps=steps, batch_size=batch_size, lr=lr, optimizer=optimizer, seed=seed,
         device=device, precision=precision, checkpoint_every=checkpoint_every, val_split=val_split,
         val_every=val_every, workers=workers,
     )  # fmt: skip

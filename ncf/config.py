@@ -33,6 +33,13 @@ class FieldConfig:
 
     hidden: tuple[int, ...] = (1024, 512, 256, 128)
     leaky_slope: float = 0.01
+    depth_centre_mm: float = 0.0
+    depth_unit_mm: float = 0.0
+    """The depth input d = ‖x‖/‖(u − W/2, v − H/2, f)‖ (= z/f) is fed as (d·f − centre) / unit
+    when unit > 0: the same function class (an affine map of an input that every layer's
+    weights absorb) but well conditioned; 0 feeds the paper's raw z/f. ``ncf train`` sets both
+    from the training data (centre of the GT depths, a quarter of the object radius) unless
+    told ``--depth-input raw``."""
 
 
 @dataclass(frozen=True)

@@ -74,3 +74,23 @@ def test_ddp_on_two_cpu_processes_matches_one_process(toy_root, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     rows = list(csv.DictReader(open(tmp_path / "two" / "log.csv")))
     assert float(rows[-1]["loss"]) == pytest.approx(single[-1].loss, rel=1e-3)
+
+
+def test_depth_input_is_standardized_from_the_training_data(toy_root, tmp_path):
+    import json
+
+    import numpy as np
+
+    from ncf.data.bop import BopDataset
+
+    train(config(toy_root, tmp_path / "s", steps=1))
+    field = json.loads((tmp_path / "s" / "config.json").read_text())["model"]["field"]
+    # The toy box is 60 × 40 × 30 mm: radius √(30² + 20² + 15²) = 39.05 mm.
+    assert field["depth_unit_mm"] == pytest.approx(0.25 * 39.05, abs=0.01)
+    depths = [g.cam_t_obj[2] for gts in BopDataset(toy_root).scene("test", 1).gt.values()
+              for g in gts if g.obj_id == 1]  # fmt: skip
+    assert min(depths) <= field["depth_centre_mm"] <= max(depths)
+    train(config(toy_root, tmp_path / "r", steps=1, depth_input="raw"))
+    raw = json.loads((tmp_path / "r" / "config.json").read_text())["model"]["field"]
+    assert raw["depth_unit_mm"] == 0.0
+    assert np.isfinite(field["depth_centre_mm"])

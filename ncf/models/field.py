@@ -106,7 +106,11 @@ class NCF(nn.Module):
             & (uv[..., 1] >= 0) & (uv[..., 1] < camera.height)
         )  # fmt: skip
         features = sample_features(maps, uv, camera)
-        depth = normalized_depth(pts_cam, uv, camera)[:, None, :].to(features.dtype)
+        depth = normalized_depth(pts_cam, uv, camera)
+        field_cfg = self.cfg.field
+        if field_cfg.depth_unit_mm > 0:
+            depth = (depth * camera.focal - field_cfg.depth_centre_mm) / field_cfg.depth_unit_mm
+        depth = depth[:, None, :].to(features.dtype)
         out = self.field(torch.cat([features, depth], dim=1))
         scale = self.cfg.loss.sdf_scale
         sdf = torch.tanh(out[:, 0]) * scale
