@@ -394,8 +394,9 @@ def train_command(
     cfg = TrainConfig(
         dataset=str(dataset), split=split, obj_id=obj_id, out=str(out), preset=preset,
         method=method, depth_input=depth_input, steps=steps, batch_size=batch_size, lr=lr,
-        optimizer=optimizer, seed=seed, device=device, precision=precision, checkpoint_every=checkpoint_every, val_split=val_split,
-        val_every=val_every, workers=workers,
+        optimizer=optimizer, seed=seed, device=device, precision=precision,
+        checkpoint_every=checkpoint_every, val_split=val_split, val_every=val_every,
+        workers=workers,
     )  # fmt: skip
     bar = tqdm(total=steps, desc="train", unit="step", disable=not sys.stderr.isatty())
 
