@@ -625,5 +625,41 @@ def visualize_command(
         typer.echo(f"{name:16s} {path}")
 
 
+@app.command("demo")
+@reports_bad_input
+def demo_command(
+    out: Annotated[Path, typer.Option(help="Output folder (data, results, report.html).")] = Path(
+        "outputs/demo"
+    ),
+    train: Annotated[bool, typer.Option(help="Retrain every model from scratch first.")] = False,
+    runs: Annotated[
+        Path | None, typer.Option(help="Use the runs in this folder instead of the shipped ones.")
+    ] = None,
+    workers: Annotated[int, typer.Option(min=1, help="Rendering processes.")] = 2,
+) -> None:
+    """The whole method on the built-in objects: synthesise an occluded test split, estimate
+    with NCF and both baselines, evaluate (BOP), analyse occlusion, write report.html."""
+    from ncf.demo import run_demo
+
+    bars: list = []
+
+    def progress_factory(description: str, total: int):
+        bar = tqdm(total=total, desc=description, disable=not sys.stderr.isatty(), leave=False)
+        bars.append(bar)
+
+        def update(*done) -> None:
+            bar.n = done[0]
+            bar.refresh()
+
+        return update
+
+    try:
+        run_demo(out, train=train, runs_dir=runs, workers=workers, say=typer.echo,
+                 progress_factory=progress_factory)  # fmt: skip
+    finally:
+        for bar in bars:
+            bar.close()
+
+
 def main() -> None:
     app()

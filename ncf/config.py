@@ -38,7 +38,7 @@ class FieldConfig:
     """The depth input d = ‖x‖/‖(u − W/2, v − H/2, f)‖ (= z/f) is fed as (d·f − centre) / unit
     when unit > 0: the same function class (an affine map of an input that every layer's
     weights absorb) but well conditioned; 0 feeds the paper's raw z/f. ``ncf train`` sets both
-    from the training data (centre of the GT depths, a quarter of the object radius) unless
+    from the training data (centre of the GT depths, half the object radius) unless
     told ``--depth-input raw``."""
 
 

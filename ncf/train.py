@@ -112,12 +112,12 @@ class _Targets:
         return (symmetric_targets(coords_mm, self.R, self.t) - self.centre) / self.half
 
 
-DEPTH_UNIT_OF_RADIUS = 0.25
+DEPTH_UNIT_OF_RADIUS = 0.5
 
 
 def standardized_depth(model_cfg: ModelConfig, dataset: ObjectInstances) -> ModelConfig:
     """``model_cfg`` with the depth input centred on the median GT depth of the training
-    instances and in units of a quarter of the object's radius (FieldConfig.depth_unit_mm).
+    instances and in units of half the object's radius (FieldConfig.depth_unit_mm).
 
     Measured on renders of the built-in pebble, tiny preset, 8 images overfitted for 200 Adam
     steps: coordinate error 16.4 mm with the raw z/f (it stalls: the MLP barely uses the depth,

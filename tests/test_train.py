@@ -86,7 +86,7 @@ def test_depth_input_is_standardized_from_the_training_data(toy_root, tmp_path):
     train(config(toy_root, tmp_path / "s", steps=1))
     field = json.loads((tmp_path / "s" / "config.json").read_text())["model"]["field"]
     # The toy box is 60 × 40 × 30 mm: radius √(30² + 20² + 15²) = 39.05 mm.
-    assert field["depth_unit_mm"] == pytest.approx(0.25 * 39.05, abs=0.01)
+    assert field["depth_unit_mm"] == pytest.approx(0.5 * 39.05, abs=0.01)
     depths = [g.cam_t_obj[2] for gts in BopDataset(toy_root).scene("test", 1).gt.values()
               for g in gts if g.obj_id == 1]  # fmt: skip
     assert min(depths) <= field["depth_centre_mm"] <= max(depths)
