@@ -95,7 +95,8 @@ def train_models(
                 precision=recipe.precision, val_split="val_synth", val_every=500,
                 checkpoint_every=250, samples=SampleConfig(),
             )  # fmt: skip
-            train(cfg, resume=True, progress=lambda log, n=name: progress(n, log.step, cfg.steps))
+            total = cfg.steps
+            train(cfg, resume=True, progress=lambda log, n=name, k=total: progress(n, log.step, k))
             done[name] = runs / name
     return done
 

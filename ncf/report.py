@@ -187,7 +187,7 @@ def write_report(out: Path, data: Path, runs: dict[str, Path], evaluations: dict
                 f"objects at {recipe.depth_range[0]:.0f}–{recipe.depth_range[1]:.0f} mm, 60 % of "
                 f"the targets occluded; models: {trained['preset']} preset, {trained['steps']} "
                 f"steps of batch {trained['batch_size']} ({trained['optimizer']}, lr "
-                f"{trained['lr']:g}) on {recipe.train_images} synthetic images per run")  # fmt: skip
+                f"{trained['lr']:g}) on {recipe.train_images} synthetic images")  # fmt: skip
     body = f"""
 <h1>NCF demo: 6DoF pose from one RGB image, built-in objects</h1>
 <p class="small">{html.escape(settings)}. BOP'19 metrics computed by <code>ncf evaluate</code>
