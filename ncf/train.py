@@ -293,24 +293,36 @@ def save_run_config(out: Path, model_cfg: ModelConfig, cfg: TrainConfig, targets
 
 
 def save_checkpoint(out: Path, model: torch.nn.Module, optimizer, step: int) -> None:
-    """weights.safetensors and state.safetensors (optimizer tensors + step), each atomically."""
-    with atomic_path(out / "weights.safetensors") as tmp:
-        save_file(
-            {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}, str(tmp)
-        )
-    tensors = {"step": torch.tensor(step)}
+    """state.safetensors (the step, the model and the optimizer tensors: all that resuming
+    needs, in one atomic file, so a kill between two writes cannot mix steps), then
+    weights.safetensors (the model alone, for inference), each atomically."""
+    weights = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    tensors = {"step": torch.tensor(step), **{f"model.{k}": v for k, v in weights.items()}}
     for index, state in optimizer.state_dict()["state"].items():
         for name, value in state.items():
             tensors[f"opt.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous()
     with atomic_path(out / "state.safetensors") as tmp:
         save_file(tensors, str(tmp))
+    with atomic_path(out / "weights.safetensors") as tmp:
+        save_file(weights, str(tmp), metadata={"step": str(step)})
 
 
 def load_checkpoint(out: Path, model: torch.nn.Module, optimizer) -> int:
-    """Loads weights and optimizer state (safetensors only: nothing is unpickled); the step."""
-    weights = load_file(str(out / "weights.safetensors"))
-    model.load_state_dict(weights)
-    tensors = load_file(str(out / "state.safetensors"))
+    """Loads model and optimizer state from state.safetensors (safetensors only: nothing is
+    unpickled); returns the step."""
+    path = out / "state.safetensors"
+    try:
+        tensors = load_file(str(path))
+    except Exception as error:  # safetensors raises its own types for foreign files
+        raise DataError(path, None, f"not a safetensors training state ({error})") from None
+    if "step" not in tensors:
+        raise DataError(path, "step", "missing: not a training state of `ncf train`")
+    weights = {k[len("model.") :]: v for k, v in tensors.items() if k.startswith("model.")}
+    try:
+        model.load_state_dict(weights)
+    except RuntimeError as error:
+        first = str(error).splitlines()[0]
+        raise DataError(path, "model", f"does not match the run's config: {first}") from None
     state_dict = optimizer.state_dict()
     state: dict[int, dict] = {}
     for key, value in tensors.items():

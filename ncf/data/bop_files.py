@@ -8,6 +8,7 @@ mm). Readers raise :class:`ncf.errors.DataError` naming the file and the field (
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -139,7 +140,7 @@ class Target:
 def _floats(path: Path, field: str, value: Any, count: int) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise DataError(path, field, f"expected {count} numbers, got {value!r:.60}") from None
     if arr.size != count:
         raise DataError(path, field, f"expected {count} numbers, got {arr.size}")
@@ -161,11 +162,18 @@ def _number(path: Path, field: str, entry: dict, key: str, positive: bool = Fals
     if key not in entry:
         raise DataError(path, field + key, "missing")
     value = entry[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
         raise DataError(path, field + key, f"expected a number, got {value!r:.60}")
     if positive and value <= 0:
         raise DataError(path, field + key, f"must be positive, got {value}")
     return float(value)
+
+
+def _finite(value: int | float) -> bool:
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an int beyond float range
+        return False
 
 
 def _int_keyed(path: Path, content: Any) -> dict[int, Any]:
@@ -189,12 +197,12 @@ def load_models_info(path: str | Path) -> dict[int, ModelInfo]:
         entry = _entry(path, f'"{obj_id}"', raw)
         disc = [
             _floats(path, f"{f}symmetries_discrete[{i}]", m, 16).reshape(4, 4)
-            for i, m in enumerate(entry.get("symmetries_discrete", []))
+            for i, m in enumerate(_list(path, f"{f}symmetries_discrete", entry))
         ]
         for i, m in enumerate(disc):
             _rotation(path, f"{f}symmetries_discrete[{i}]", m[:3, :3])
         cont = []
-        for i, s in enumerate(entry.get("symmetries_continuous", [])):
+        for i, s in enumerate(_list(path, f"{f}symmetries_continuous", entry)):
             s = _entry(path, f"{f}symmetries_continuous[{i}]", s)
             axis = _floats(path, f"{f}symmetries_continuous[{i}].axis", s.get("axis"), 3)
             if np.linalg.norm(axis) == 0:
@@ -209,6 +217,14 @@ def load_models_info(path: str | Path) -> dict[int, ModelInfo]:
             symmetries_continuous=tuple(cont),
         )
     return out
+
+
+def _list(path: Path, field: str, entry: dict) -> list:
+    """entry[key] for the last part of ``field``: a list, [] when absent."""
+    value = entry.get(field.rsplit(".", 1)[-1], [])
+    if not isinstance(value, list):
+        raise DataError(path, field, f"expected a list, got {type(value).__name__}")
+    return value
 
 
 def _box(path: Path, field: str, value: Any) -> tuple[int, int, int, int] | None:

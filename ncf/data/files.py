@@ -57,12 +57,16 @@ def load_json(path: str | Path) -> Any:
         raise DataError(path, None, "file not found") from None
     except OSError as err:
         raise DataError(path, None, f"cannot read: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise DataError(path, None, "not a text file (invalid UTF-8)") from None
     try:
         return json.loads(text, object_pairs_hook=_int_keys)
     except json.JSONDecodeError as err:
         raise DataError(
             path, None, f"malformed JSON at line {err.lineno} col {err.colno}: {err.msg}"
         ) from None
+    except RecursionError:
+        raise DataError(path, None, "JSON nested too deeply") from None
 
 
 def _int_keys(pairs: list[tuple[str, Any]]) -> dict:
@@ -71,7 +75,7 @@ def _int_keys(pairs: list[tuple[str, Any]]) -> dict:
 
 def _maybe_int(key: str) -> int | str:
     body = key[1:] if key.startswith("-") else key
-    return int(key) if body.isdigit() else key
+    return int(key) if body.isascii() and body.isdigit() else key
 
 
 def save_json(path: str | Path, content: Any) -> None:

@@ -230,8 +230,18 @@ def _to_mesh(path: Path, columns: dict[str, dict], texture: str | None) -> Mesh:
         colors=colors,
         texture_uv=uv,
         texture_uv_face=uv_face,
-        texture_file=None if texture is None else path.parent / texture,
+        texture_file=None if texture is None else _texture_path(path, texture),
     )
+
+
+def _texture_path(path: Path, name: str) -> Path:
+    """The texture named in the PLY header, which must lie in the PLY's folder (or below it):
+    a model file may not point us at files elsewhere on the machine."""
+    folder = path.parent.resolve()
+    resolved = (folder / name).resolve()
+    if not resolved.is_relative_to(folder):
+        raise DataError(path, "comment TextureFile", f"{name!r} lies outside the model folder")
+    return path.parent / name
 
 
 def _stack(cols: dict, names: tuple[str, ...], dtype: type) -> np.ndarray | None:
