@@ -24,7 +24,7 @@ from ncf.config import ModelConfig, model_config_from_dict
 from ncf.data.dataset import remap_to_reference
 from ncf.errors import DataError
 from ncf.geometry.camera import frustum_grid
-from ncf.geometry.grid_search import coarse_to_fine, safe_levels
+from ncf.geometry.grid_search import GridHierarchy, safe_levels
 from ncf.geometry.ransac import kabsch_ransac
 from ncf.models.field import NCF
 
@@ -106,13 +106,15 @@ class PoseEstimator:
         device: torch.device,
         config: InferenceConfig = InferenceConfig(),
     ) -> None:
-        self.model = model.eval().to(device)
+        # channels_last: oneDNN's fast convolution layout (bf16 features ~2× faster on CPU).
+        self.model = model.eval().to(device).to(memory_format=torch.channels_last)
         self.cfg: ModelConfig = model.cfg
         self.obj_id = obj_id
         self.centre = np.asarray(coord_centre, dtype=np.float64)
         self.half = np.asarray(coord_half, dtype=np.float64)
         self.device = device
         self.config = config
+        self._grids: dict = {}
 
     @classmethod
     def load(
@@ -161,8 +163,9 @@ class PoseEstimator:
         """(1, C, h, w) the last stack's feature map of the image remapped to the reference."""
         image = remap_to_reference(rgb, np.asarray(K, np.float64), self.cfg)
         tensor = torch.from_numpy(image.astype(np.float32).transpose(2, 0, 1) / 127.5 - 1.0)
+        image = tensor[None].to(self.device).contiguous(memory_format=torch.channels_last)
         with self._autocast():
-            return self.model.encoder(tensor[None].to(self.device))[-1]
+            return self.model.encoder(image)[-1]
 
     @torch.inference_mode()
     def field(self, maps: torch.Tensor, pts_cam: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -183,27 +186,46 @@ class PoseEstimator:
 
     def query_points(
         self, K: np.ndarray, width: int, height: int, depth_range: tuple[float, float]
-    ) -> np.ndarray:
-        """(N, 3) the paper's query points: centres of the step-mm voxels of the frustum."""
-        near, far = depth_range
-        return frustum_grid(K, width, height, near, far, self.config.step_mm)
+    ) -> tuple[np.ndarray, GridHierarchy | None]:
+        """(N, 3) the paper's query points — centres of the step-mm voxels of the frustum — and
+        their coarse-to-fine hierarchy (None when dense); both kept for the next image with the
+        same camera and depth range."""
+        key = (np.asarray(K, np.float64).tobytes(), width, height, *depth_range)
+        if key not in self._grids:
+            near, far = depth_range
+            points = frustum_grid(K, width, height, near, far, self.config.step_mm)
+            levels = self._levels()
+            origin = np.array([0.0, 0.0, near])  # frustum_grid's voxel corner
+            hierarchy = (
+                GridHierarchy(points, self.config.step_mm, origin, levels) if levels else None
+            )
+            self._grids = {key: (points, hierarchy)}  # one camera at a time is the common case
+        return self._grids[key]
+
+    def _levels(self) -> int:
+        return safe_levels(self.config.step_mm, float(self.half.min()), self.config.levels)
 
     def correspondences(
-        self, maps: torch.Tensor, points: np.ndarray, near: float
+        self,
+        maps: torch.Tensor,
+        points: np.ndarray,
+        near: float,
+        hierarchy: GridHierarchy | None = None,
     ) -> tuple[Correspondences, int]:
-        """Near-surface correspondences among ``points`` (dense or coarse-to-fine) and the number
-        of field evaluations spent."""
+        """Near-surface correspondences among ``points`` (dense, or coarse-to-fine over
+        ``hierarchy`` or a hierarchy built here) and the number of field evaluations spent."""
         delta = self.cfg.loss.sdf_clamp
-        levels = safe_levels(self.config.step_mm, float(self.half.min()), self.config.levels)
+        levels = self._levels()
         if levels > 0:
 
             def sdf_only(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 s, _, inside = self.field(maps, pts)
                 return s, inside
 
-            origin = np.array([0.0, 0.0, near])  # frustum_grid's voxel corner
-            search = coarse_to_fine(points, self.config.step_mm, origin, sdf_only, delta, levels,
-                                    trusted=delta)  # fmt: skip
+            if hierarchy is None:
+                origin = np.array([0.0, 0.0, near])
+                hierarchy = GridHierarchy(points, self.config.step_mm, origin, levels)
+            search = hierarchy.search(sdf_only, delta, trusted=delta)
             points, evaluations = search.points, search.evaluations
         else:
             evaluations = len(points)
@@ -246,11 +268,12 @@ class PoseEstimator:
         timings["features"] = time.perf_counter() - began
         mark = time.perf_counter()
         height, width = rgb.shape[:2]
-        points = self.query_points(K, width, height, depth_range)
+        points, hierarchy = self.query_points(K, width, height, depth_range)
         if around is not None:
             centre, radius = around
             points = points[np.linalg.norm(points - np.asarray(centre), axis=1) < radius]
-        found, evaluations = self.correspondences(maps, points, depth_range[0])
+            hierarchy = None
+        found, evaluations = self.correspondences(maps, points, depth_range[0], hierarchy)
         timings["field"] = time.perf_counter() - mark
         mark = time.perf_counter()
         estimates = self._fit(found, evaluations, max_instances, return_correspondences)

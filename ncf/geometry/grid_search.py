@@ -68,19 +68,64 @@ def _pack(index: np.ndarray) -> np.ndarray:
     return (shifted[:, 0] << 42) | (shifted[:, 1] << 21) | shifted[:, 2]
 
 
-def _sign_changes(keys: np.ndarray, index: np.ndarray, negative: np.ndarray) -> np.ndarray:
+@dataclass
+class _Level:
+    """The voxels of one coarse level that hold ``alive`` fine points: index (n, 3), for each
+    alive fine point its voxel (parent (m,)), and the 26-neighbour table (n, 26), −1 if absent."""
+
+    index: np.ndarray
+    parent: np.ndarray
+    neighbours: np.ndarray
+
+
+def _level(fine_index: np.ndarray, alive: np.ndarray, level: int) -> _Level:
+    coarse = fine_index[alive] >> level  # arithmetic shift = floor division by 2^level
+    keys, first, parent = np.unique(_pack(coarse), return_index=True, return_inverse=True)
+    index = coarse[first]
+    neighbours = np.full((len(keys), len(_NEIGHBOURS)), -1, dtype=np.int64)
+    for k, offset in enumerate(_NEIGHBOURS):
+        wanted = _pack(index + offset)
+        slot = np.searchsorted(keys, wanted).clip(max=len(keys) - 1)  # keys are sorted
+        neighbours[:, k] = np.where(keys[slot] == wanted, slot, -1)
+    return _Level(index, parent.ravel(), neighbours)
+
+
+def _sign_changes(level: _Level, negative: np.ndarray) -> np.ndarray:
     """(n,) bool: voxels with a 26-neighbour (among those evaluated) of the other sign."""
-    order = np.argsort(keys)
-    sorted_keys = keys[order]
-    changed = np.zeros(len(keys), dtype=bool)
-    for offset in _NEIGHBOURS:
-        neighbour_keys = _pack(index + offset)
-        slot = np.searchsorted(sorted_keys, neighbour_keys).clip(max=len(keys) - 1)
-        found = sorted_keys[slot] == neighbour_keys
-        other = order[slot]
-        differs = found & (negative[other] != negative)
-        changed |= differs  # the partner is marked by the same test from its side
-    return changed
+    present = level.neighbours >= 0
+    other = negative[level.neighbours.clip(min=0)]
+    return (present & (other != negative[:, None])).any(axis=1)
+
+
+class GridHierarchy:
+    """The coarse levels over a fine grid, built once and reused for every image taken with
+    the same camera and depth range (the top level's structure is the costly part)."""
+
+    def __init__(self, fine_points: np.ndarray, step: float, origin: np.ndarray, levels: int):
+        self.points = np.asarray(fine_points, dtype=np.float32)
+        self.step, self.origin, self.levels = step, np.asarray(origin, np.float64), levels
+        self.fine_index = voxel_indices(self.points, step, self.origin)
+        everything = np.arange(len(self.points))
+        self.top = _level(self.fine_index, everything, levels) if levels > 0 else None
+
+    def search(self, field: FieldFn, delta: float, trusted: float = math.inf) -> GridSearch:
+        """See :func:`coarse_to_fine`."""
+        alive = np.arange(len(self.points))
+        evaluations = 0
+        for level in range(self.levels, 0, -1):
+            if len(alive) == 0:
+                break
+            structure = self.top if level == self.levels else _level(self.fine_index, alive, level)
+            edge = self.step * (1 << level)
+            centres = (self.origin + edge * (structure.index + 0.5)).astype(np.float32)
+            sdf, inside = field(centres)
+            evaluations += len(centres)
+            reach = delta + (edge - self.step) * math.sqrt(3.0) / 2.0
+            active = ~inside | (np.abs(sdf) < min(reach, trusted))
+            active |= _sign_changes(structure, sdf < 0)
+            alive = alive[active[structure.parent]]
+        evaluations += len(alive)
+        return GridSearch(points=self.points[alive], index=alive, evaluations=evaluations)
 
 
 def coarse_to_fine(
@@ -105,22 +150,4 @@ def coarse_to_fine(
         trusted: the largest |s| that is a distance: a network trained on SDFs clamped at δ
             (DESIGN.md §2) says only "farther than δ" beyond it, so pass δ; inf for a true SDF.
     """
-    fine_points = np.asarray(fine_points, dtype=np.float32)
-    fine_index = voxel_indices(fine_points, step, np.asarray(origin, np.float64))
-    alive = np.arange(len(fine_points))
-    evaluations = 0
-    for level in range(levels, 0, -1):
-        if len(alive) == 0:
-            break
-        coarse = fine_index[alive] >> level  # arithmetic shift = floor division by 2^level
-        keys, first, parent = np.unique(_pack(coarse), return_index=True, return_inverse=True)
-        index = coarse[first]
-        edge = step * (1 << level)
-        centres = (np.asarray(origin) + edge * (index + 0.5)).astype(np.float32)
-        sdf, inside = field(centres)
-        evaluations += len(centres)
-        reach = delta + (edge - step) * math.sqrt(3.0) / 2.0
-        active = ~inside | (np.abs(sdf) < min(reach, trusted)) | _sign_changes(keys, index, sdf < 0)
-        alive = alive[active[parent.ravel()]]
-    evaluations += len(alive)
-    return GridSearch(points=fine_points[alive], index=alive, evaluations=evaluations)
+    return GridHierarchy(fine_points, step, origin, levels).search(field, delta, trusted)

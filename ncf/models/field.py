@@ -53,12 +53,21 @@ class CorrespondenceField(nn.Module):
             self.layers[-1].bias.zero_()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = x
+        # The 1×1 convolutions run as matmuls on (B, N, D), and layer(cat([y, x])) as
+        # W_y·y + W_x·x without building the concatenation: the same numbers, ~4× faster in
+        # bf16 on CPU (oneDNN's conv1d path does not use AMX; measured in bench/estimate.py).
+        xt = x.transpose(1, 2)
+        width = xt.shape[-1]
+        y = xt
         for i, layer in enumerate(self.layers):
-            y = layer(y if i == 0 else torch.cat([y, x], dim=1))
+            weight = layer.weight[..., 0]
+            if i == 0:
+                y = F.linear(y, weight, layer.bias)
+            else:
+                y = F.linear(y, weight[:, :-width], layer.bias) + F.linear(xt, weight[:, -width:])
             if i < len(self.layers) - 1:
                 y = F.leaky_relu(y, self.slope)
-        return y
+        return y.transpose(1, 2)
 
 
 def project_reference(pts_cam: torch.Tensor, camera: CameraConfig) -> torch.Tensor:
