@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-DEMO_DIR ?= out/demo
+DEMO_DIR ?= outputs/demo
 
 .PHONY: setup demo test lint bench clean system-deps
 
@@ -35,4 +35,4 @@ bench: $(STAMP)
 	$(BIN)/python bench/ransac.py
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) out outputs .pytest_cache .ruff_cache .hypothesis

@@ -113,11 +113,30 @@ def shipped_runs(runs: Path | None = None) -> dict[str, Path]:
     return found
 
 
+def trained_steps(run: Path) -> int | None:
+    """The step a run's weights were saved at (their metadata, else the last val.csv row)."""
+    from safetensors import safe_open
+
+    with safe_open(str(run / "weights.safetensors"), "pt") as f:
+        step = (f.metadata() or {}).get("step")
+    if step is not None:
+        return int(step)
+    val = run / "val.csv"
+    if val.is_file():
+        rows = val.read_text(encoding="utf-8").strip().splitlines()[1:]
+        return int(rows[-1].split(",")[0]) if rows else None
+    return None
+
+
 def recipe_of(runs: dict[str, Path]) -> dict:
-    """The training settings of the runs (from their config.json), for the report."""
+    """The training settings of the runs (from their config.json), for the report; ``steps``
+    is the steps the weights actually had (per run, as text)."""
     any_run = next(iter(runs.values()))
     train = json.loads((any_run / "config.json").read_text(encoding="utf-8"))["train"]
-    return {k: train[k] for k in ("preset", "steps", "batch_size", "lr", "optimizer")}
+    settings = {k: train[k] for k in ("preset", "batch_size", "lr", "optimizer")}
+    steps = sorted({trained_steps(path) or train["steps"] for path in runs.values()})
+    settings["steps"] = " / ".join(str(s) for s in steps)
+    return settings
 
 
 def as_dict(recipe: DemoRecipe) -> dict:

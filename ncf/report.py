@@ -72,8 +72,8 @@ def object_table(evaluations: dict, names: dict[int, str]) -> str:
 
 
 def occlusion_plot(path: Path, mssd: dict, inliers: dict) -> None:
-    """Two panels against the visible fraction: correspondence inlier fraction and MSSD recall,
-    one line per method (the paper's Fig. 3 and 4)."""
+    """Two panels against the visible fraction: correspondence inlier fraction and the mean
+    MSSD error relative to the diameter, one line per method (the paper's Fig. 3)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -90,8 +90,9 @@ def occlusion_plot(path: Path, mssd: dict, inliers: dict) -> None:
     for method, values in mssd.items():
         axes[1].plot(centres, [np.nan if v is None else v for v in values], "o-", lw=2,
                      label=method)  # fmt: skip
-    axes[1].set(xlabel="visible fraction of the object", ylabel="recall (MSSD)",
-                title="Pose recall under occlusion", xlim=(0, 1), ylim=(0, 1))  # fmt: skip
+    axes[1].set(xlabel="visible fraction of the object", ylabel="MSSD / diameter (capped at 1)",
+                title="Pose error under occlusion (lower is better)", xlim=(0, 1),
+                ylim=(0, 1.05))  # fmt: skip
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend()
@@ -188,8 +189,12 @@ def write_report(out: Path, data: Path, runs: dict[str, Path], evaluations: dict
                 f"the targets occluded; models: {trained['preset']} preset, {trained['steps']} "
                 f"steps of batch {trained['batch_size']} ({trained['optimizer']}, lr "
                 f"{trained['lr']:g}) on {recipe.train_images} synthetic images")  # fmt: skip
+    have = ", ".join(sorted(runs))
     body = f"""
 <h1>NCF demo: 6DoF pose from one RGB image, built-in objects</h1>
+<p class="small">Models used: {html.escape(have)}; objects without a model count as missed.
+These CPU-trained models are weak (README, "Training status"): the numbers below are what they
+reach, not what the method reaches with the paper's training.</p>
 <p class="small">{html.escape(settings)}. BOP'19 metrics computed by <code>ncf evaluate</code>
 (the official toolkit's numbers); time = wall time per image for all its objects on this
 machine.</p>

@@ -119,9 +119,10 @@ def standardized_depth(model_cfg: ModelConfig, dataset: ObjectInstances) -> Mode
     """``model_cfg`` with the depth input centred on the median GT depth of the training
     instances and in units of half the object's radius (FieldConfig.depth_unit_mm).
 
-    Measured on renders of the built-in pebble, tiny preset, 8 images overfitted for 200 Adam
-    steps: coordinate error 16.4 mm with the raw z/f (it stalls: the MLP barely uses the depth,
-    so front and back surface get the mean of their coordinates), 10.0 mm standardised."""
+    Measured on renders of the built-in pebble (radius 41.5 mm), tiny preset, 8 images
+    overfitted for 200 Adam steps: coordinate error 16.4 mm with the raw z/f (it stalls: the MLP
+    barely uses the depth, so the front and the back surface get the mean of their coordinates),
+    10.5 mm with the unit half the radius (9.8 mm with a quarter)."""
     scenes: dict = {}
     depths = []
     for scene_id, im_id, gt_id in dataset.items:
