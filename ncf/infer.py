@@ -11,6 +11,7 @@ image.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
@@ -167,6 +168,13 @@ class PoseEstimator:
         with self._autocast():
             return self.model.encoder(image)[-1]
 
+    def timed_features(self, rgb: np.ndarray, K: np.ndarray) -> torch.Tensor:
+        """:meth:`features`, finished on the device before returning (for honest timings)."""
+        maps = self.features(rgb, K)
+        if self.device.type == "cuda":
+            torch.cuda.synchronize()
+        return maps
+
     @torch.inference_mode()
     def field(self, maps: torch.Tensor, pts_cam: np.ndarray) -> tuple[np.ndarray, ...]:
         """The field at (N, 3) camera points, mm, in chunks: sdf (N,) mm, coords (N, 3) mm in
@@ -260,12 +268,9 @@ class PoseEstimator:
             A :class:`PoseEstimate` (a list of them when max_instances > 1). Never raises for an
             image without the object: the estimate then has score 0 and a reason.
         """
-        timings: dict[str, float] = {}
         began = time.perf_counter()
-        maps = self.features(rgb, K)
-        if self.device.type == "cuda":
-            torch.cuda.synchronize()
-        timings["features"] = time.perf_counter() - began
+        maps = self.timed_features(rgb, K)
+        timings = {"features": time.perf_counter() - began}
         mark = time.perf_counter()
         height, width = rgb.shape[:2]
         points, hierarchy = self.query_points(K, width, height, depth_range)
@@ -287,39 +292,58 @@ class PoseEstimator:
         self, found: Correspondences, evaluations: int, max_instances: int, keep: bool
     ) -> list[PoseEstimate]:
         cfg = self.config
-        num = len(found.pts_cam)
-        remaining = np.ones(num, dtype=bool)
-        estimates: list[PoseEstimate] = []
-        while len(estimates) < max_instances:
-            if remaining.sum() < 3:
-                reason = "no correspondences" if num == 0 else "too few correspondences left"
-                estimates.append(_no_pose(reason, num, evaluations, {}))
-                break
-            which = np.flatnonzero(remaining)
+
+        def solve(which: np.ndarray, attempt: int):
             result = kabsch_ransac(found.pts_obj[which], found.pts_cam[which], cfg.iterations,
-                                   cfg.threshold_mm, seed=cfg.seed + len(estimates),
+                                   cfg.threshold_mm, seed=cfg.seed + attempt,
                                    confidence=cfg.confidence)  # fmt: skip
-            if not result.has_pose or result.num_inliers < cfg.min_inliers:
-                estimates.append(_no_pose("no inliers", num, evaluations, {}))
-                break
-            inliers = np.zeros(num, dtype=bool)
-            inliers[which[result.inliers]] = True
-            remaining &= ~inliers
-            corr = None
-            if keep:
-                corr = Correspondences(found.pts_cam, found.pts_obj, found.sdf, inliers)
-            estimates.append(
-                PoseEstimate(
-                    np.asarray(result.R, np.float64),
-                    np.asarray(result.t, np.float64),
-                    float(result.num_inliers),
-                    num,
-                    int(result.num_inliers),
-                    evaluations,
-                    correspondences=corr,
-                )
+            return result.has_pose, result.R, result.t, result.inliers
+
+        return sequential_fits(found, solve, 3, cfg.min_inliers, evaluations, max_instances, keep)
+
+
+def sequential_fits(
+    found: Correspondences,
+    solve,
+    min_points: int,
+    min_inliers: int,
+    evaluations: int,
+    max_instances: int,
+    keep: bool,
+) -> list[PoseEstimate]:
+    """Up to ``max_instances`` poses, each fitted by ``solve(indices, attempt) → (has_pose, R,
+    t, inliers among indices)`` on the correspondences the earlier ones did not explain
+    (sequential RANSAC). The first estimate is always returned (score 0 and a reason when
+    there is no pose); later ones only when they have a pose."""
+    num = len(found.pts_obj)
+    remaining = np.ones(num, dtype=bool)
+    estimates: list[PoseEstimate] = []
+    while len(estimates) < max_instances:
+        which = np.flatnonzero(remaining)
+        if len(which) < min_points:
+            reason = "no correspondences" if num == 0 else "too few correspondences left"
+            estimates.append(_no_pose(reason, num, evaluations, {}))
+            break
+        has_pose, R, t, inliers_of_which = solve(which, len(estimates))
+        count = int(np.asarray(inliers_of_which).sum()) if has_pose else 0
+        if count < min_inliers:
+            estimates.append(_no_pose("no inliers", num, evaluations, {}))
+            break
+        inliers = np.zeros(num, dtype=bool)
+        inliers[which[np.asarray(inliers_of_which)]] = True
+        remaining &= ~inliers
+        corr = dataclasses.replace(found, inliers=inliers) if keep else None
+        estimates.append(
+            PoseEstimate(
+                np.asarray(R, np.float64),
+                np.asarray(t, np.float64),
+                float(count),
+                num,
+                count,
+                evaluations,
+                correspondences=corr,
             )
-        if keep and estimates and estimates[0].correspondences is None:
-            estimates[0].correspondences = found
-        # A failed later instance is not an answer; the first one always is.
-        return [e for i, e in enumerate(estimates) if i == 0 or e.has_pose]
+        )
+    if keep and estimates and estimates[0].correspondences is None:
+        estimates[0].correspondences = found
+    return [e for i, e in enumerate(estimates) if i == 0 or e.has_pose]

@@ -12,7 +12,13 @@ import torch
 
 from ncf.geometry.camera import pixel_centers
 from ncf.geometry.pnp import pnp_ransac
-from ncf.infer import Correspondences, InferenceConfig, PoseEstimate, PoseEstimator, _no_pose
+from ncf.infer import (
+    Correspondences,
+    InferenceConfig,
+    PoseEstimate,
+    PoseEstimator,
+    sequential_fits,
+)
 from ncf.models.baseline import Baseline
 
 Q_THRESHOLD = 0.5
@@ -52,12 +58,9 @@ class BaselineEstimator(PoseEstimator):
         max_instances: int = 1,
         around: tuple[np.ndarray, float] | None = None,
     ) -> list[PoseEstimate] | PoseEstimate:
-        timings: dict[str, float] = {}
         began = time.perf_counter()
-        maps = self.features(rgb, K)
-        if self.device.type == "cuda":
-            torch.cuda.synchronize()
-        timings["features"] = time.perf_counter() - began
+        maps = self.timed_features(rgb, K)
+        timings = {"features": time.perf_counter() - began}
         mark = time.perf_counter()
         uv_ref, coords, q = self.pixels(maps)
         keep = q > Q_THRESHOLD
@@ -85,40 +88,13 @@ class BaselineEstimator(PoseEstimator):
     def _fit_pnp(self, found: Correspondences, K: np.ndarray, queries: int, max_instances: int,
                  keep: bool) -> list[PoseEstimate]:  # fmt: skip
         cfg = self.config
-        num = len(found.uv)
-        remaining = np.ones(num, dtype=bool)
-        estimates: list[PoseEstimate] = []
-        while len(estimates) < max_instances:
-            which = np.flatnonzero(remaining)
-            if len(which) < 6:
-                reason = "no correspondences" if num == 0 else "too few correspondences left"
-                estimates.append(_no_pose(reason, num, queries, {}))
-                break
+
+        def solve(which: np.ndarray, attempt: int):
             result = pnp_ransac(found.pts_obj[which], found.uv[which], K, cfg.iterations,
-                                cfg.threshold_px, seed=cfg.seed + len(estimates))  # fmt: skip
-            if not result.has_pose or result.num_inliers < cfg.min_inliers:
-                estimates.append(_no_pose("no inliers", num, queries, {}))
-                break
-            inliers = np.zeros(num, dtype=bool)
-            inliers[which[result.inliers]] = True
-            remaining &= ~inliers
-            corr = None
-            if keep:
-                corr = Correspondences(None, found.pts_obj, found.sdf, inliers, uv=found.uv)
-            estimates.append(
-                PoseEstimate(
-                    result.R,
-                    result.t,
-                    float(result.num_inliers),
-                    num,
-                    result.num_inliers,
-                    queries,
-                    correspondences=corr,
-                )
-            )
-        if keep and estimates and estimates[0].correspondences is None:
-            estimates[0].correspondences = found
-        return [e for i, e in enumerate(estimates) if i == 0 or e.has_pose]
+                                cfg.threshold_px, seed=cfg.seed + attempt)  # fmt: skip
+            return result.has_pose, result.R, result.t, result.inliers
+
+        return sequential_fits(found, solve, 6, cfg.min_inliers, queries, max_instances, keep)
 
 
 def load_estimator(run, device: str = "auto", config: InferenceConfig | None = None):

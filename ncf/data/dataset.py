@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from ncf.config import ModelConfig, SampleConfig
-from ncf.data.bop import BopDataset
+from ncf.data.bop import BopDataset, BopScene, GroundTruth
 from ncf.data.mesh import bounding_box
 from ncf.data.samples import PosedModel, sample_queries
 from ncf.errors import DataError
@@ -59,6 +59,20 @@ def augment(rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     if rng.random() < 0.3:
         image = cv2.GaussianBlur(image, (0, 0), rng.uniform(0.3, 1.5))
     return np.clip(image + 0.5, 0, 255).astype(np.uint8)
+
+
+@dataclass
+class View:
+    """One training example's image and where it came from (see ObjectInstances.view)."""
+
+    index: int
+    scene: BopScene
+    im_id: int
+    gt_id: int
+    gt: GroundTruth
+    rng: np.random.Generator
+    rgb: np.ndarray
+    """(H_ref, W_ref, 3) uint8, remapped to the reference camera (and augmented)."""
 
 
 @dataclass
@@ -133,9 +147,9 @@ class ObjectInstances(torch.utils.data.Dataset):
     def __len__(self) -> int:
         return len(self.items)
 
-    def __getitem__(self, key: int | tuple[int, int]) -> dict:
-        """Example ``key`` = index (of the current ``epoch``) or (epoch, index): DataLoader
-        workers hold copies of the dataset, so the epoch travels with the key."""
+    def view(self, key: int | tuple[int, int]) -> View:
+        """The image of example ``key`` (index, or (epoch, index)) remapped to the reference
+        camera and augmented, with its scene, GT and the example's random generator."""
         epoch, index = key if isinstance(key, tuple) else (self.epoch, key)
         scene_id, im_id, gt_id = self.items[index]
         if self._scene is None or self._scene.scene_id != scene_id:
@@ -148,7 +162,13 @@ class ObjectInstances(torch.utils.data.Dataset):
         rgb = remap_to_reference(rgb, scene.camera[im_id].K, self.model_cfg)
         if self.augment_images:
             rgb = augment(rgb, rng)
-        gt = scene.gt[im_id][gt_id]
+        return View(index, scene, im_id, gt_id, scene.gt[im_id][gt_id], rng, rgb)
+
+    def __getitem__(self, key: int | tuple[int, int]) -> dict:
+        """Example ``key`` = index (of the current ``epoch``) or (epoch, index): DataLoader
+        workers hold copies of the dataset, so the epoch travels with the key."""
+        view = self.view(key)
+        rng, rgb, gt = view.rng, view.rgb, view.gt
         posed = PosedModel(self.mesh, gt.cam_R_obj, gt.cam_t_obj)
         cam = self.model_cfg.camera
         q = sample_queries(posed, self.radius, reference_K(self.model_cfg), cam.width, cam.height,
@@ -159,5 +179,5 @@ class ObjectInstances(torch.utils.data.Dataset):
             "pts_cam": q.pts_cam.astype(np.float32),
             "coords_mm": q.coords_obj.astype(np.float32),
             "sdf": q.sdf.astype(np.float32),
-            "index": index,
+            "index": view.index,
         }

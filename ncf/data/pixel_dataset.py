@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import torch
 
-from ncf.data.dataset import ObjectInstances, augment, reference_K, remap_to_reference
+from ncf.data.dataset import ObjectInstances, reference_K
 from ncf.data.render import raycast
 from ncf.errors import DataError
 from ncf.geometry.camera import pixel_centers, reference_homography, unproject
@@ -33,26 +33,17 @@ class PixelInstances(ObjectInstances):
         self.mask = mask
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict:
-        epoch, index = key if isinstance(key, tuple) else (self.epoch, key)
-        scene_id, im_id, gt_id = self.items[index]
-        if self._scene is None or self._scene.scene_id != scene_id:
-            self._scene = self.dataset.scene(self.split, scene_id)
-        scene = self._scene
-        rng = np.random.default_rng([self.seed, epoch, index])
-        rgb = scene.load_rgb(im_id)
-        mask = scene.load_mask(im_id, gt_id, visible=self.mask == "visib")
-        if rgb is None or mask is None:
-            folder = "rgb" if rgb is None else ("mask_visib" if self.mask == "visib" else "mask")
-            raise DataError(scene.path / folder, None, f"image {im_id} (gt {gt_id}) not found")
+        view = self.view(key)
+        scene, im_id, rng, rgb, gt = view.scene, view.im_id, view.rng, view.rgb, view.gt
+        mask = scene.load_mask(im_id, view.gt_id, visible=self.mask == "visib")
+        if mask is None:
+            folder = "mask_visib" if self.mask == "visib" else "mask"
+            raise DataError(scene.path / folder, None, f"image {im_id} (gt {view.gt_id}) not found")
         K = scene.camera[im_id].K
-        rgb = remap_to_reference(rgb, K, self.model_cfg)
-        if self.augment_images:
-            rgb = augment(rgb, rng)
         cam = self.model_cfg.camera
         H = reference_homography(K, reference_K(self.model_cfg))
         mask_ref = cv2.warpPerspective(mask.astype(np.uint8), H, (cam.width, cam.height),
                                        flags=cv2.INTER_NEAREST) > 0  # fmt: skip
-        gt = scene.gt[im_id][gt_id]
         hits = raycast([self.mesh], [(gt.cam_R_obj, gt.cam_t_obj)], reference_K(self.model_cfg),
                        cam.width, cam.height)  # fmt: skip
         mask_ref &= hits.depth > 0  # no coordinates where the object's own surface is missed
@@ -69,7 +60,7 @@ class PixelInstances(ObjectInstances):
             "uv": uv.astype(np.float32),
             "coords_mm": coords.astype(np.float32),
             "mask": inside.astype(np.float32),
-            "index": index,
+            "index": view.index,
         }
 
 

@@ -18,7 +18,7 @@ from torch import nn
 from ncf.config import LossConfig, ModelConfig
 from ncf.models.field import CorrespondenceField, sample_features
 from ncf.models.hourglass import StackedHourglass
-from ncf.models.losses import LossTerms
+from ncf.models.losses import LossTerms, symmetric_huber
 
 
 @dataclass
@@ -66,12 +66,9 @@ def baseline_loss(
     weight = mask.to(coords_sym.dtype)
     coords_total = class_total = 0.0
     for out in outputs:
-        per_point = F.huber_loss(
-            out.coords[:, None].expand_as(coords_sym), coords_sym, reduction="none",
-            delta=cfg.huber_delta,
-        ).sum(-1)  # fmt: skip
-        per_sym = (per_point * weight[:, None]).mean(-1)
-        coords_total = coords_total + per_sym.min(dim=1).values.mean()
+        coords_total = coords_total + symmetric_huber(
+            out.coords, coords_sym, weight, cfg.huber_delta
+        )
         class_total = class_total + F.cross_entropy(
             out.logits.reshape(-1, 2).float(), mask.reshape(-1).long()
         )

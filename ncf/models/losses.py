@@ -47,6 +47,22 @@ def symmetric_targets(
     return shifted @ R_sym[None]  # row vectors: (ȳ − t)ᵀ R = (Rᵀ(ȳ − t))ᵀ
 
 
+def symmetric_huber(
+    coords: torch.Tensor, coords_sym: torch.Tensor, weight: torch.Tensor, delta: float
+) -> torch.Tensor:
+    """min over symmetries S of (1/N) Σ weight_i · Huber(y_i, ȳ_i^S), averaged over the batch.
+
+    Args:
+        coords: (B, N, 3) predicted coordinates; coords_sym: (B, S, N, 3) targets per symmetry;
+        weight: (B, N) which points count (near-surface points, or mask pixels).
+    """
+    per_point = F.huber_loss(
+        coords[:, None].expand_as(coords_sym), coords_sym, reduction="none", delta=delta
+    ).sum(-1)
+    per_sym = (per_point * weight[:, None]).mean(-1)  # (B, S)
+    return per_sym.min(dim=1).values.mean()
+
+
 def clamped_l1(pred: torch.Tensor, target: torch.Tensor, clamp: float) -> torch.Tensor:
     """|clamp(pred) − target| for a target already clamped to ±clamp, with a gradient wherever
     the prediction is wrong: beyond the clamp on the target's side it is 0 (any value past the
@@ -77,12 +93,7 @@ def ncf_loss(
     target_sdf = (sdf_gt / cfg.sdf_scale).clamp(-clamp, clamp)
     coords_total = sdf_total = 0.0
     for out in outputs:
-        per_point = F.huber_loss(
-            out.coords[:, None].expand_as(coords_sym), coords_sym, reduction="none",
-            delta=cfg.huber_delta,
-        ).sum(-1)  # fmt: skip
-        per_sym = (per_point * near[:, None]).mean(-1)  # (B, S): (1/N) Σ 1(|ψ| < δ)·H
-        coords_total = coords_total + per_sym.min(dim=1).values.mean()
+        coords_total = coords_total + symmetric_huber(out.coords, coords_sym, near, cfg.huber_delta)
         sdf_total = sdf_total + clamped_l1(out.sdf / cfg.sdf_scale, target_sdf, clamp).mean()
     return LossTerms(
         total=coords_total + cfg.sdf_weight * sdf_total, coords=coords_total, sdf=sdf_total
