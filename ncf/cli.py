@@ -361,6 +361,9 @@ def train_command(
         str, typer.Option(help="standardized (default, learns faster) or raw (the paper's z/f).")
     ] = "standardized",
     steps: Annotated[int, typer.Option(min=1)] = 1000,
+    epochs: Annotated[
+        float | None, typer.Option(min=0.001, help="Train this many epochs instead of --steps.")
+    ] = None,
     batch_size: Annotated[int, typer.Option(min=1)] = 4,
     lr: Annotated[float, typer.Option()] = 1e-4,
     optimizer: Annotated[str, typer.Option(help="rmsprop (the paper's) or adam.")] = "rmsprop",
@@ -393,12 +396,13 @@ def train_command(
         raise _fail(f"--device: auto, cpu or cuda, got {device!r}")
     cfg = TrainConfig(
         dataset=str(dataset), split=split, obj_id=obj_id, out=str(out), preset=preset,
-        method=method, depth_input=depth_input, steps=steps, batch_size=batch_size, lr=lr,
-        optimizer=optimizer, seed=seed, device=device, precision=precision,
-        checkpoint_every=checkpoint_every, val_split=val_split, val_every=val_every,
-        workers=workers,
+        method=method, depth_input=depth_input, steps=steps, epochs=epochs,
+        batch_size=batch_size, lr=lr, optimizer=optimizer, seed=seed, device=device,
+        precision=precision, checkpoint_every=checkpoint_every, val_split=val_split,
+        val_every=val_every, workers=workers,
     )  # fmt: skip
-    bar = tqdm(total=steps, desc="train", unit="step", disable=not sys.stderr.isatty())
+    bar = tqdm(total=None if epochs else steps, desc="train", unit="step",
+               disable=not sys.stderr.isatty())  # fmt: skip
 
     def progress(log) -> None:
         bar.n = log.step

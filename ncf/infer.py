@@ -106,9 +106,14 @@ class PoseEstimator:
         coord_half: np.ndarray,
         device: torch.device,
         config: InferenceConfig = InferenceConfig(),
+        channels_last: bool = True,
     ) -> None:
-        # channels_last: oneDNN's fast convolution layout (bf16 features ~2× faster on CPU).
-        self.model = model.eval().to(device).to(memory_format=torch.channels_last)
+        # channels_last: oneDNN's fast convolution layout (bf16 features ~2× faster on CPU);
+        # off when the model is borrowed from a training loop (validation).
+        self.model = model.eval().to(device)
+        if channels_last:
+            self.model = self.model.to(memory_format=torch.channels_last)
+        self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
         self.cfg: ModelConfig = model.cfg
         self.obj_id = obj_id
         self.centre = np.asarray(coord_centre, dtype=np.float64)
@@ -164,7 +169,7 @@ class PoseEstimator:
         """(1, C, h, w) the last stack's feature map of the image remapped to the reference."""
         image = remap_to_reference(rgb, np.asarray(K, np.float64), self.cfg)
         tensor = torch.from_numpy(image.astype(np.float32).transpose(2, 0, 1) / 127.5 - 1.0)
-        image = tensor[None].to(self.device).contiguous(memory_format=torch.channels_last)
+        image = tensor[None].to(self.device).contiguous(memory_format=self.memory_format)
         with self._autocast():
             return self.model.encoder(image)[-1]
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -46,6 +47,8 @@ class TrainConfig:
     paper's z/f)."""
     """ncf, or the paper's 2D-3D baselines bl-full / bl-visib (full or visible GT mask)."""
     steps: int = 1000
+    epochs: float | None = None
+    """When set, the number of steps is epochs × instances / (batch size × processes)."""
     batch_size: int = 4
     lr: float = 1e-4
     optimizer: str = "rmsprop"
@@ -63,6 +66,8 @@ class TrainConfig:
     """A held-out split of the same dataset for validation (None: no validation)."""
     val_every: int = 200
     val_examples: int = 16
+    val_poses: int = 4
+    """Held-out images whose pose is estimated at each validation (NCF only; 0: none)."""
     augment: bool = True
     samples: SampleConfig = dataclasses.field(default_factory=SampleConfig)
     """Query points per training image (the paper's counts by default)."""
@@ -189,6 +194,9 @@ def train(
     method = METHODS[cfg.method]
     dataset = method.dataset(cfg.dataset, cfg.split, cfg.obj_id, model_cfg, cfg.samples,
                              cfg.augment, cfg.seed)  # fmt: skip
+    if cfg.epochs is not None:
+        steps = math.ceil(cfg.epochs * len(dataset) / (cfg.batch_size * world))
+        cfg = dataclasses.replace(cfg, steps=max(steps, 1), epochs=None)
     if cfg.depth_input == "standardized":
         model_cfg = standardized_depth(model_cfg, dataset)
         dataset.model_cfg = model_cfg
@@ -274,8 +282,39 @@ def validate(
         batch = method.collate([dataset[(0, i)] for i in keys]).to(device)
         for name, values in method.errors(model, batch, targets, model_cfg).items():
             errors.setdefault(name, []).extend(values)
+    means = {name: float(np.mean(values)) for name, values in errors.items()}
+    if method.mask is None and cfg.val_poses > 0:
+        means["pose_recall_mssd"] = pose_recall(model, dataset, targets, cfg.val_poses, device)
     model.train()
-    return {name: float(np.mean(values)) for name, values in errors.items()}
+    return means
+
+
+def pose_recall(model, dataset: ObjectInstances, targets: _Targets, count: int, device) -> float:
+    """Share of the first ``count`` held-out instances whose pose, estimated by the whole method
+    (coarse-to-fine, fp32; query depths within 3 radii of the GT depth, to keep validation
+    short), has MSSD < 0.1 × diameter (symmetry-aware)."""
+    from ncf.eval.metrics import mssd
+    from ncf.infer import InferenceConfig, PoseEstimator
+
+    estimator = PoseEstimator(model, dataset.obj_id, targets.centre.cpu().numpy(),
+                              targets.half.cpu().numpy(), device, InferenceConfig(levels=1),
+                              channels_last=False)  # fmt: skip
+    syms = (targets.R.cpu().numpy().astype(np.float64), targets.t.cpu().numpy().astype(np.float64))
+    vertices = dataset.mesh.vertices
+    hits = []
+    for index in range(min(count, len(dataset))):
+        scene_id, im_id, gt_id = dataset.items[index]
+        scene = dataset.dataset.scene(dataset.split, scene_id)
+        gt = scene.gt[im_id][gt_id]
+        radius = dataset.radius
+        z = float(gt.cam_t_obj[2])
+        near_far = (max(z - 3 * radius, 1.0), z + 3 * radius)  # around the GT depth: validation
+        result = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, near_far)
+        error = mssd(result.cam_R_obj, result.cam_t_obj, gt.cam_R_obj, gt.cam_t_obj, vertices,
+                     syms) if result.has_pose else np.inf  # fmt: skip
+        hits.append(error < 0.1 * 2 * radius)
+    model.train()
+    return float(np.mean(hits)) if hits else float("nan")
 
 
 def save_run_config(out: Path, model_cfg: ModelConfig, cfg: TrainConfig, targets: _Targets) -> None:

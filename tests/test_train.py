@@ -94,3 +94,17 @@ def test_depth_input_is_standardized_from_the_training_data(toy_root, tmp_path):
     raw = json.loads((tmp_path / "r" / "config.json").read_text())["model"]["field"]
     assert raw["depth_unit_mm"] == 0.0
     assert np.isfinite(field["depth_centre_mm"])
+
+
+def test_epochs_set_the_steps_and_validation_estimates_poses(toy_root, tmp_path):
+    run = config(toy_root, tmp_path / "e", epochs=2.0, val_split="test", val_every=100,
+                 val_examples=2, val_poses=2)  # fmt: skip
+    logs = train(run)
+    # 2 epochs of the toy split's instances of object 1 at batch 2.
+    from ncf.config import preset
+    from ncf.data.dataset import ObjectInstances
+
+    n = len(ObjectInstances(toy_root, "test", 1, preset("tiny")))
+    assert logs[-1].step == -(-2 * n // 2)
+    rows = list(csv.DictReader(open(tmp_path / "e" / "val.csv")))
+    assert 0.0 <= float(rows[-1]["pose_recall_mssd"]) <= 1.0
