@@ -12,7 +12,6 @@ changes + |s| < δ) where it matters.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 import numpy as np
 
@@ -31,7 +30,7 @@ def main() -> None:
     args = parser.parse_args()
     near_far = tuple(float(v) for v in args.depth_range.split(","))
     estimators = {
-        levels: load_estimator(args.run, config=dataclasses.replace(InferenceConfig(), levels=levels))
+        levels: load_estimator(args.run, config=InferenceConfig(levels=levels))
         for levels in (0, 1, 2)
     }
     dataset = BopDataset(args.dataset)
