@@ -11,6 +11,7 @@ The budget is 60 s for the 1,000 estimates on this machine.
 from __future__ import annotations
 
 import argparse
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -71,7 +72,8 @@ def main() -> None:
     source = "LM-O models" if LMO_MODELS.is_dir() else "built-in objects"
     print(
         f"{n} estimates ({source}, 640×480, VSD + MSSD + MSPD): {elapsed:.1f} s, "
-        f"{1000 * elapsed / n:.1f} ms per estimate (budget: 60 s per 1,000 = 60 ms)"
+        f"{1000 * elapsed / n:.1f} ms per estimate (budget: 60 s per 1,000 = 60 ms); "
+        f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6:.2f} GB"
     )
     sc = ev.scores
     print(
