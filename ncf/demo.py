@@ -9,7 +9,6 @@ continues where an interrupted run stopped.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -137,10 +136,6 @@ def recipe_of(runs: dict[str, Path]) -> dict:
     steps = sorted({trained_steps(path) or train["steps"] for path in runs.values()})
     settings["steps"] = " / ".join(str(s) for s in steps)
     return settings
-
-
-def as_dict(recipe: DemoRecipe) -> dict:
-    return dataclasses.asdict(recipe)
 
 
 @dataclass

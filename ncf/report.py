@@ -127,7 +127,7 @@ def pick_gallery(
     return chosen
 
 
-def gallery(out: Path, data: Path, runs: dict[str, Path]) -> str:
+def gallery(out: Path, data: Path, runs: dict[str, Path], depth_range: tuple[float, float]) -> str:
     """Writes the gallery images under out/gallery and returns its HTML."""
     from ncf.demo import METHOD_NAMES, run_name
     from ncf.infer_baseline import load_estimator
@@ -143,7 +143,6 @@ def gallery(out: Path, data: Path, runs: dict[str, Path]) -> str:
         folder = out / "gallery" / f"{scene_id:06d}_{im_id:06d}_{gt.obj_id:02d}"
         mesh = dataset.load_model(gt.obj_id)
         estimator = load_estimator(runs[run_name("ncf", gt.obj_id)])
-        depth_range = (300.0, 700.0)
         figures = write_figures(estimator, rgb, K, depth_range, folder, mesh,
                                 (gt.cam_R_obj, gt.cam_t_obj))  # fmt: skip
         tiles = [("input", "input"), ("overlay", "NCF pose (red) vs GT (green)"),
@@ -206,7 +205,7 @@ machine.</p>
 <img src="occlusion.png" alt="inlier fraction and MSSD recall against the visible fraction"
  style="max-width:100%">
 <h2>Gallery</h2>
-{gallery(out, data, runs)}
+{gallery(out, data, runs, recipe.depth_range)}
 """
     page = (f'<!doctype html><html lang="en"><head><meta charset="utf-8"><title>NCF demo'
             f"</title><style>{_STYLE}</style></head><body>{body}</body></html>\n")  # fmt: skip
