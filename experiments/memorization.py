@@ -1,0 +1,59 @@
+"""How fast does a preset memorise a small fixed set of training examples?
+
+A diagnostic for the training: N examples of one object (no augmentation, fixed query points),
+Adam, batches cycling over them; prints the coordinate and SDF errors on those same examples
+(`ncf.train.validate`) four times. With the tiny preset on the demo's pebble renders we measured
+8 images → 10.5 mm after 200 steps, 16 → 14.1 mm after 400, 64 → 22.8 mm after 400, against
+≈ 31 mm for predicting the object's centre.
+
+    .venv/bin/python experiments/memorization.py --dataset outputs/demo_training/data \\
+        --split train_synth --obj-id 1 --images 16 --steps 400 [--preset tiny] [--lr 1e-3]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+
+from ncf.config import preset
+from ncf.methods import METHODS
+from ncf.train import TrainConfig, _Targets, standardized_depth, validate
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dataset", required=True)
+    parser.add_argument("--split", default="train_synth")
+    parser.add_argument("--obj-id", type=int, default=1)
+    parser.add_argument("--images", type=int, default=16)
+    parser.add_argument("--steps", type=int, default=400)
+    parser.add_argument("--preset", default="tiny")
+    parser.add_argument("--lr", type=float, default=1e-3)
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    method = METHODS["ncf"]
+    cfg = preset(args.preset)
+    run = TrainConfig(dataset=args.dataset, split=args.split, obj_id=args.obj_id, out="",
+                      val_examples=args.images, val_poses=0)  # fmt: skip
+    data = method.dataset(args.dataset, args.split, args.obj_id, cfg, run.samples, False, 1)
+    cfg = standardized_depth(cfg, data)
+    data.model_cfg = cfg
+    model = method.model(cfg)
+    targets = _Targets(data, torch.device("cpu"))
+    items = [data[(0, i)] for i in range(args.images)]
+    optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
+    for step in range(args.steps):
+        start = (step * run.batch_size) % args.images
+        batch = method.collate(items[start : start + run.batch_size])
+        optimizer.zero_grad()
+        method.loss(model, batch, targets, cfg, "fp32").total.backward()
+        optimizer.step()
+        if (step + 1) % max(args.steps // 4, 1) == 0:
+            errors = validate(model, method, data, targets, cfg, run, torch.device("cpu"))
+            print(f"{args.images} images, step {step + 1}: " + ", ".join(
+                f"{k} {v:.2f}" for k, v in errors.items()), flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
