@@ -10,6 +10,7 @@ import time
 import numpy as np
 import torch
 
+from ncf.data.dataset import reference_K
 from ncf.geometry.camera import pixel_centers
 from ncf.geometry.pnp import pnp_ransac
 from ncf.infer import (
@@ -66,7 +67,7 @@ class BaselineEstimator(PoseEstimator):
         keep = q > Q_THRESHOLD
         # Reference pixel → input pixel: same camera centre and axes, so u = K·K_ref⁻¹·u_ref.
         K = np.asarray(K, np.float64)
-        back = K @ np.linalg.inv(self._reference_K())
+        back = K @ np.linalg.inv(reference_K(self.cfg))
         homogeneous = np.concatenate([uv_ref[keep], np.ones((int(keep.sum()), 1))], axis=1)
         mapped = homogeneous @ back.T
         uv = mapped[:, :2] / mapped[:, 2:]
@@ -79,11 +80,6 @@ class BaselineEstimator(PoseEstimator):
         for estimate in estimates:
             estimate.timings = dict(timings)
         return estimates if max_instances > 1 else estimates[0]
-
-    def _reference_K(self) -> np.ndarray:
-        from ncf.data.dataset import reference_K
-
-        return reference_K(self.cfg)
 
     def _fit_pnp(self, found: Correspondences, K: np.ndarray, queries: int, max_instances: int,
                  keep: bool) -> list[PoseEstimate]:  # fmt: skip

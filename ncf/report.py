@@ -135,6 +135,13 @@ def gallery(out: Path, data: Path, runs: dict[str, Path], depth_range: tuple[flo
 
     dataset = BopDataset(data)
     obj_ids = {int(name.split("obj")[1]) for name in runs if name.startswith("ncf_")}
+    estimators: dict[str, object] = {}  # one load per run, not per gallery image
+
+    def estimator_of(name: str):
+        if name not in estimators:
+            estimators[name] = load_estimator(runs[name])
+        return estimators[name]
+
     parts = []
     for scene_id, im_id, gt_id, fract in pick_gallery(data, obj_ids):
         scene = dataset.scene("test", scene_id)
@@ -142,7 +149,7 @@ def gallery(out: Path, data: Path, runs: dict[str, Path], depth_range: tuple[flo
         rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
         folder = out / "gallery" / f"{scene_id:06d}_{im_id:06d}_{gt.obj_id:02d}"
         mesh = dataset.load_model(gt.obj_id)
-        estimator = load_estimator(runs[run_name("ncf", gt.obj_id)])
+        estimator = estimator_of(run_name("ncf", gt.obj_id))
         figures = write_figures(estimator, rgb, K, depth_range, folder, mesh,
                                 (gt.cam_R_obj, gt.cam_t_obj))  # fmt: skip
         tiles = [("input", "input"), ("overlay", "NCF pose (red) vs GT (green)"),
@@ -153,7 +160,7 @@ def gallery(out: Path, data: Path, runs: dict[str, Path], depth_range: tuple[flo
             name = run_name(method, gt.obj_id)
             if name not in runs:
                 continue
-            result = load_estimator(runs[name]).estimate(rgb, K, depth_range)
+            result = estimator_of(name).estimate(rgb, K, depth_range)
             pose = (result.cam_R_obj, result.cam_t_obj) if result.has_pose else None
             path = folder / f"overlay_{method}.png"
             write_rgb(path, pose_overlay(rgb, mesh, K, pose, (gt.cam_R_obj, gt.cam_t_obj)))

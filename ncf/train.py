@@ -292,7 +292,7 @@ def validate(
 def pose_recall(model, dataset: ObjectInstances, targets: _Targets, count: int, device) -> float:
     """Share of the first ``count`` held-out instances whose pose, estimated by the whole method
     (coarse-to-fine, fp32; query depths within 3 radii of the GT depth, to keep validation
-    short), has MSSD < 0.1 × diameter (symmetry-aware)."""
+    short), has MSSD < 0.1 × diameter (symmetry-aware). Leaves the model in eval mode."""
     from ncf.eval.metrics import mssd
     from ncf.infer import InferenceConfig, PoseEstimator
 
@@ -301,10 +301,12 @@ def pose_recall(model, dataset: ObjectInstances, targets: _Targets, count: int, 
                               channels_last=False)  # fmt: skip
     syms = (targets.R.cpu().numpy().astype(np.float64), targets.t.cpu().numpy().astype(np.float64))
     vertices = dataset.mesh.vertices
-    hits = []
+    hits, scenes = [], {}
     for index in range(min(count, len(dataset))):
         scene_id, im_id, gt_id = dataset.items[index]
-        scene = dataset.dataset.scene(dataset.split, scene_id)
+        if scene_id not in scenes:
+            scenes[scene_id] = dataset.dataset.scene(dataset.split, scene_id)
+        scene = scenes[scene_id]
         gt = scene.gt[im_id][gt_id]
         radius = dataset.radius
         z = float(gt.cam_t_obj[2])
@@ -313,7 +315,6 @@ def pose_recall(model, dataset: ObjectInstances, targets: _Targets, count: int, 
         error = mssd(result.cam_R_obj, result.cam_t_obj, gt.cam_R_obj, gt.cam_t_obj, vertices,
                      syms) if result.has_pose else np.inf  # fmt: skip
         hits.append(error < 0.1 * 2 * radius)
-    model.train()
     return float(np.mean(hits)) if hits else float("nan")
 
 
