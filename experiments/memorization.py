@@ -13,6 +13,7 @@ Adam, batches cycling over them; prints the coordinate and SDF errors on those s
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import torch
 
@@ -30,10 +31,14 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=400)
     parser.add_argument("--preset", default="tiny")
     parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--camera-of", default=None,
+                        help="use this preset's reference camera (image size and focal length)")
     args = parser.parse_args()
     torch.manual_seed(0)
     method = METHODS["ncf"]
     cfg = preset(args.preset)
+    if args.camera_of:
+        cfg = dataclasses.replace(cfg, camera=preset(args.camera_of).camera)
     run = TrainConfig(dataset=args.dataset, split=args.split, obj_id=args.obj_id, out="",
                       val_examples=args.images, val_poses=0)  # fmt: skip
     data = method.dataset(args.dataset, args.split, args.obj_id, cfg, run.samples, False, 1)

@@ -128,12 +128,7 @@ def standardized_depth(model_cfg: ModelConfig, dataset: ObjectInstances) -> Mode
     overfitted for 200 Adam steps: coordinate error 16.4 mm with the raw z/f (it stalls: the MLP
     barely uses the depth, so the front and the back surface get the mean of their coordinates),
     10.5 mm with the unit half the radius (9.8 mm with a quarter)."""
-    scenes: dict = {}
-    depths = []
-    for scene_id, im_id, gt_id in dataset.items:
-        if scene_id not in scenes:
-            scenes[scene_id] = dataset.dataset.scene(dataset.split, scene_id).gt
-        depths.append(scenes[scene_id][im_id][gt_id].cam_t_obj[2])
+    depths = [example.gt.cam_t_obj[2] for example in dataset.examples]
     field = dataclasses.replace(
         model_cfg.field,
         depth_centre_mm=float(np.median(depths)),
@@ -301,17 +296,12 @@ def pose_recall(model, dataset: ObjectInstances, targets: _Targets, count: int, 
                               channels_last=False)  # fmt: skip
     syms = (targets.R.cpu().numpy().astype(np.float64), targets.t.cpu().numpy().astype(np.float64))
     vertices = dataset.mesh.vertices
-    hits, scenes = [], {}
-    for index in range(min(count, len(dataset))):
-        scene_id, im_id, gt_id = dataset.items[index]
-        if scene_id not in scenes:
-            scenes[scene_id] = dataset.dataset.scene(dataset.split, scene_id)
-        scene = scenes[scene_id]
-        gt = scene.gt[im_id][gt_id]
-        radius = dataset.radius
+    hits = []
+    for index, example in enumerate(dataset.examples[:count]):
+        gt, radius = example.gt, dataset.radius
         z = float(gt.cam_t_obj[2])
         near_far = (max(z - 3 * radius, 1.0), z + 3 * radius)  # around the GT depth: validation
-        result = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, near_far)
+        result = estimator.estimate(dataset.source_rgb(index), example.K, near_far)
         error = mssd(result.cam_R_obj, result.cam_t_obj, gt.cam_R_obj, gt.cam_t_obj, vertices,
                      syms) if result.has_pose else np.inf  # fmt: skip
         hits.append(error < 0.1 * 2 * radius)

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from ncf.config import ModelConfig, SampleConfig
+from ncf.data import images
 from ncf.data.bop import BopDataset, BopScene, GroundTruth
 from ncf.data.mesh import bounding_box
 from ncf.data.samples import PosedModel, sample_queries
@@ -61,18 +62,37 @@ def augment(rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.clip(image + 0.5, 0, 255).astype(np.uint8)
 
 
+@dataclass(frozen=True)
+class Example:
+    """What one training example needs of its scene, read once when the dataset is built (a
+    scene's JSON files hold every image's cameras and GT: parsing them per item cost more than
+    the rest of the data preparation and the tiny model's training step together)."""
+
+    scene_id: int
+    im_id: int
+    gt_id: int
+    K: np.ndarray
+    """(3, 3) the image's camera intrinsics."""
+    gt: GroundTruth
+    rgb: Path | None
+    mask: Path | None
+    mask_visib: Path | None
+    scene_path: Path
+
+
 @dataclass
 class View:
     """One training example's image and where it came from (see ObjectInstances.view)."""
 
     index: int
-    scene: BopScene
-    im_id: int
-    gt_id: int
-    gt: GroundTruth
+    example: Example
     rng: np.random.Generator
     rgb: np.ndarray
     """(H_ref, W_ref, 3) uint8, remapped to the reference camera (and augmented)."""
+
+    @property
+    def gt(self) -> GroundTruth:
+        return self.example.gt
 
 
 @dataclass
@@ -130,19 +150,15 @@ class ObjectInstances(torch.utils.data.Dataset):
         self.augment_images, self.seed, self.epoch = augment_images, seed, 0
         self.mesh = self.dataset.load_model(obj_id)
         self.radius = infos[obj_id].diameter / 2.0
-        self.items: list[tuple[int, int, int]] = []
-        for scene_id in self.dataset.scene_ids(split):
-            scene = self.dataset.scene(split, scene_id)
-            for im_id, gts in (scene.gt or {}).items():
-                infos_im = (scene.gt_info or {}).get(im_id)
-                for gt_id, gt in enumerate(gts):
-                    visible = infos_im is None or infos_im[gt_id].visib_fract >= MIN_VISIB_FRACT
-                    if gt.obj_id == obj_id and visible:
-                        self.items.append((scene_id, im_id, gt_id))
+        self.examples = [
+            example
+            for scene_id in self.dataset.scene_ids(split)
+            for example in _visible_examples(self.dataset.scene(split, scene_id), obj_id)
+        ]
+        self.items = [(e.scene_id, e.im_id, e.gt_id) for e in self.examples]
         if not self.items:
             why = f"no visible instance of obj_id {obj_id} in split {split!r}"
             raise DataError(self.dataset.split_path(split), None, why)
-        self._scene = None
 
     def __len__(self) -> int:
         return len(self.items)
@@ -151,18 +167,19 @@ class ObjectInstances(torch.utils.data.Dataset):
         """The image of example ``key`` (index, or (epoch, index)) remapped to the reference
         camera and augmented, with its scene, GT and the example's random generator."""
         epoch, index = key if isinstance(key, tuple) else (self.epoch, key)
-        scene_id, im_id, gt_id = self.items[index]
-        if self._scene is None or self._scene.scene_id != scene_id:
-            self._scene = self.dataset.scene(self.split, scene_id)
-        scene = self._scene
+        example = self.examples[index]
         rng = np.random.default_rng([self.seed, epoch, index])
-        rgb = scene.load_rgb(im_id)
-        if rgb is None:
-            raise DataError(scene.path / "rgb", None, f"image {im_id} not found")
-        rgb = remap_to_reference(rgb, scene.camera[im_id].K, self.model_cfg)
+        rgb = remap_to_reference(self.source_rgb(index), example.K, self.model_cfg)
         if self.augment_images:
             rgb = augment(rgb, rng)
-        return View(index, scene, im_id, gt_id, scene.gt[im_id][gt_id], rng, rgb)
+        return View(index, example, rng, rgb)
+
+    def source_rgb(self, index: int) -> np.ndarray:
+        """(H, W, 3) uint8: example ``index``'s image as stored (its own camera, no remap)."""
+        example = self.examples[index]
+        if example.rgb is None:
+            raise DataError(example.scene_path / "rgb", None, f"image {example.im_id} not found")
+        return images.read_rgb(example.rgb)
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict:
         """Example ``key`` = index (of the current ``epoch``) or (epoch, index): DataLoader
@@ -181,3 +198,21 @@ class ObjectInstances(torch.utils.data.Dataset):
             "sdf": q.sdf.astype(np.float32),
             "index": view.index,
         }
+
+
+def _visible_examples(scene: BopScene, obj_id: int) -> list[Example]:
+    """The instances of ``obj_id`` in ``scene`` visible enough to train on (MIN_VISIB_FRACT;
+    all of them when the scene has no GT info)."""
+    out = []
+    for im_id, gts in (scene.gt or {}).items():
+        infos = (scene.gt_info or {}).get(im_id)
+        for gt_id, gt in enumerate(gts):
+            hidden = infos is not None and infos[gt_id].visib_fract < MIN_VISIB_FRACT
+            if gt.obj_id != obj_id or hidden:
+                continue
+            out.append(Example(
+                scene.scene_id, im_id, gt_id, scene.camera[im_id].K, gt,
+                scene.image_path("rgb", im_id), scene.image_path("mask", im_id, gt_id),
+                scene.image_path("mask_visib", im_id, gt_id), scene.path,
+            ))  # fmt: skip
+    return out

@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 import torch
 
+from ncf.data import images
 from ncf.data.dataset import ObjectInstances, reference_K
 from ncf.data.render import raycast
 from ncf.errors import DataError
@@ -34,12 +35,14 @@ class PixelInstances(ObjectInstances):
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict:
         view = self.view(key)
-        scene, im_id, rng, rgb, gt = view.scene, view.im_id, view.rng, view.rgb, view.gt
-        mask = scene.load_mask(im_id, view.gt_id, visible=self.mask == "visib")
-        if mask is None:
+        example, rng, rgb, gt = view.example, view.rng, view.rgb, view.gt
+        mask_path = example.mask_visib if self.mask == "visib" else example.mask
+        if mask_path is None:
             folder = "mask_visib" if self.mask == "visib" else "mask"
-            raise DataError(scene.path / folder, None, f"image {im_id} (gt {view.gt_id}) not found")
-        K = scene.camera[im_id].K
+            why = f"image {example.im_id} (gt {example.gt_id}) not found"
+            raise DataError(example.scene_path / folder, None, why)
+        mask = images.read_mask(mask_path)
+        K = example.K
         cam = self.model_cfg.camera
         H = reference_homography(K, reference_K(self.model_cfg))
         mask_ref = cv2.warpPerspective(mask.astype(np.uint8), H, (cam.width, cam.height),

@@ -47,17 +47,21 @@ class PosedModel:
         )
         return occupancy.numpy() > 0.5
 
-    def sdf_3d(self, pts: np.ndarray) -> np.ndarray:
+    def sdf_3d(self, pts: np.ndarray, inside: np.ndarray | None = None) -> np.ndarray:
+        """(N,) the ordinary signed distance to the surface; ``inside`` (N,) bool if known."""
         distance = self.scene.compute_distance(o3d.core.Tensor(pts.astype(np.float32))).numpy()
-        return np.where(self.inside(pts), -distance, distance).astype(np.float64)
+        inside = self.inside(pts) if inside is None else inside
+        return np.where(inside, -distance, distance).astype(np.float64)
 
-    def sdf_ray(self, pts: np.ndarray) -> np.ndarray:
-        """Distance along the camera ray through x (both ways) to the nearest surface crossing."""
+    def sdf_ray(self, pts: np.ndarray, inside: np.ndarray | None = None) -> np.ndarray:
+        """(N,) distance along the camera ray through x (both ways) to the nearest surface
+        crossing, negative inside (+inf where the ray misses); ``inside`` (N,) bool if known."""
         d = pts / np.linalg.norm(pts, axis=1, keepdims=True)
         rays = np.concatenate([np.concatenate([pts, d], 1), np.concatenate([pts, -d], 1)])
         t_hit = self.scene.cast_rays(o3d.core.Tensor(rays.astype(np.float32)), nthreads=1)["t_hit"]
         t_hit = t_hit.numpy().reshape(2, len(pts)).min(axis=0).astype(np.float64)
-        return np.where(self.inside(pts), -t_hit, t_hit)
+        inside = self.inside(pts) if inside is None else inside
+        return np.where(inside, -t_hit, t_hit)
 
 
 def surface_points(mesh_vertices: np.ndarray, faces: np.ndarray, n: int, rng: np.random.Generator):
@@ -94,10 +98,9 @@ def sample_queries(
     uv = rng.uniform([0.0, 0.0], [width, height], (cfg.in_frustum, 2))
     frustum = np.c_[uv, np.ones(cfg.in_frustum)] @ np.linalg.inv(K).T * z[:, None]
     candidates = np.concatenate([near, sphere, frustum])
-    sdf = model.sdf_ray(candidates) if cfg.sdf == "ray" else model.sdf_3d(candidates)
-    ok = np.isfinite(sdf)  # a ray SDF of a point whose ray misses the model is +inf: far outside
-    inside_idx = np.flatnonzero(ok & (sdf < 0))
-    outside_idx = np.flatnonzero(~(sdf < 0))
+    # Inside/outside first, distances only for the points kept (a third of the candidates).
+    inside = model.inside(candidates)
+    inside_idx, outside_idx = np.flatnonzero(inside), np.flatnonzero(~inside)
     keep = np.concatenate(
         [
             rng.choice(inside_idx, cfg.inside, replace=len(inside_idx) < cfg.inside)
@@ -106,6 +109,8 @@ def sample_queries(
         ]
     )  # fmt: skip
     pts = candidates[keep]
+    signed = model.sdf_ray if cfg.sdf == "ray" else model.sdf_3d
+    sdf = signed(pts, inside[keep])
     coords = (pts - model.t) @ model.R  # ȳ = R̄ᵀ(x − t̄), as row vectors
-    sdf_keep = np.where(np.isfinite(sdf[keep]), sdf[keep], 1e4)
+    sdf_keep = np.where(np.isfinite(sdf), sdf, 1e4)  # a ray that misses the model: far outside
     return QuerySamples(pts_cam=pts, coords_obj=coords, sdf=sdf_keep)
