@@ -82,3 +82,31 @@ def test_bad_object_or_no_visible_instance(toy_copy):
     info.write_text(json.dumps(content))
     with pytest.raises(DataError, match="no visible instance of obj_id 1"):
         ObjectInstances(toy_copy, "test", 1, preset("tiny"))
+
+
+def test_items_do_not_reread_the_scene_files(toy_copy, monkeypatch):
+    """A scene's JSON files hold every image's cameras and GT: the dataset reads them once
+    when it is built, not per item (that cost more than the rest of a training step)."""
+    import shutil
+
+    from ncf.data.bop import BopDataset
+    from ncf.data.pixel_dataset import PixelInstances
+
+    shutil.copytree(toy_copy / "test" / "000001", toy_copy / "test" / "000002")
+    ds = ObjectInstances(toy_copy, "test", 1, preset("tiny"), SMALL_SAMPLES, seed=3)
+    pixels = PixelInstances(toy_copy, "test", 1, preset("tiny"), SMALL_SAMPLES, seed=3)
+    before = ds[1]
+    for scene in ("000001", "000002"):
+        for name in ("scene_gt.json", "scene_camera.json", "scene_gt_info.json"):
+            (toy_copy / "test" / scene / name).unlink()
+
+    def no_scene(*args):
+        raise AssertionError("a scene was read for an item")
+
+    monkeypatch.setattr(BopDataset, "scene", no_scene)
+    assert len(ds) == 6
+    for i in (0, 3, 1, 4):  # alternating between the two scenes
+        ds[i], pixels[i]
+    np.testing.assert_array_equal(ds[1]["pts_cam"], before["pts_cam"])
+    example = ds.examples[1]
+    assert (example.scene_id, example.im_id, example.gt_id) == ds.items[1]
