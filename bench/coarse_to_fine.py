@@ -52,13 +52,17 @@ def main() -> None:
             share = len(points & dense) / max(len(dense), 1)
             rows[levels].append((share, dense_queries / queries, dense_time / seconds))
     counts = np.array(dense_stats)
-    print(f"{args.images} images; dense: median {np.median(counts[:, 0]):.0f} correspondences, "
-          f"{np.median(counts[:, 1]):.0f} queries, field {np.median(counts[:, 2]):.3f} s")
+    print(
+        f"{args.images} images; dense: median {np.median(counts[:, 0]):.0f} correspondences, "
+        f"{np.median(counts[:, 1]):.0f} queries, field {np.median(counts[:, 2]):.3f} s"
+    )
     print("levels  dense correspondences found (median, min)  fewer queries  field speed-up")
     for levels, values in rows.items():
         v = np.array(values)
-        print(f"{levels:>6}  {np.median(v[:, 0]):>22.1%} {v[:, 0].min():>7.1%}  "
-              f"{np.median(v[:, 1]):>12.1f}x  {np.median(v[:, 2]):>13.1f}x")
+        print(
+            f"{levels:>6}  {np.median(v[:, 0]):>22.1%} {v[:, 0].min():>7.1%}  "
+            f"{np.median(v[:, 1]):>12.1f}x  {np.median(v[:, 2]):>13.1f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -4,9 +4,14 @@ For each preset (tiny, small, paper) and precision (fp32, bf16 autocast): the me
 training step (forward of all stacks, the loss, backward, RMSProp) on a batch of 4 reference
 images with the paper's 5,000 query points each; the FLOPs of one step counted by torch's FLOP
 counter; and the achieved FLOP rate as a share of a large square matmul's rate in that
-precision, measured here first. Data loading is not included (random inputs).
+precision, measured here first. The step runs on random inputs; with ``--data`` the script also
+times the preparation of one training example from that BOP dataset (read, remap, augment,
+query points and their ray SDFs for NCF; pixels, mask and ray-cast coordinates for the
+baseline) and prints a batch's worth of it as a share of the model step: that is what a
+DataLoader worker must keep up with.
 
     .venv/bin/python bench/train.py [--presets tiny small paper] [--steps 3] [--device cpu]
+        [--data DATASET --split train_synth --obj-id 1]
 """
 
 from __future__ import annotations
@@ -50,11 +55,29 @@ def step_fn(name: str, precision: str, device: str, batch: int = 4, points: int 
     return step
 
 
+def data_seconds(name: str, method: str, data: str, split: str, obj_id: int, count: int = 20):
+    """Median seconds to prepare one training example (one process, one thread)."""
+    from ncf.config import SampleConfig
+    from ncf.methods import METHODS
+
+    dataset = METHODS[method].dataset(data, split, obj_id, preset(name), SampleConfig(), True, 0)
+    dataset[0]  # the first item pays for imports and caches
+    times = []
+    for index in range(1, min(count, len(dataset) - 1) + 1):
+        start = time.perf_counter()
+        dataset[index]
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", nargs="+", default=["tiny", "small", "paper"])
     parser.add_argument("--steps", type=int, default=3, help="timed steps per configuration")
     parser.add_argument("--device", default="cpu")
+    parser.add_argument("--data", help="a BOP dataset to time the data preparation on")
+    parser.add_argument("--split", default="train_synth")
+    parser.add_argument("--obj-id", type=int, default=1)
     args = parser.parse_args()
     ceilings = {p: matmul_rate(torch.float32 if p == "fp32" else torch.bfloat16, args.device)
                 for p in ("fp32", "bf16")}  # fmt: skip
@@ -64,6 +87,7 @@ def main() -> None:
     )
     print(f"{'preset':>7} {'precision':>9} {'s/step':>8} {'images/s':>9} {'GFLOP/step':>11} "
           f"{'GFLOP/s':>8} {'of matmul':>10}")  # fmt: skip
+    steps = {}
     for name in args.presets:
         for precision in ("fp32", "bf16"):
             step = step_fn(name, precision, args.device)
@@ -79,6 +103,15 @@ def main() -> None:
             rate = flops / seconds
             print(f"{name:>7} {precision:>9} {seconds:>8.3f} {4 / seconds:>9.2f} {flops:>11.1f} "
                   f"{rate:>8.0f} {rate / ceilings[precision]:>9.0%}")  # fmt: skip
+            steps[name, precision] = seconds
+    if args.data:
+        print(f"\ndata preparation on {args.data} ({args.split}, obj {args.obj_id}), one thread:")
+        print(f"{'preset':>7} {'method':>8} {'s/example':>10} {'batch of 4 / bf16 step':>23}")
+        for name in args.presets:
+            for method in ("ncf", "bl-full"):
+                seconds = data_seconds(name, method, args.data, args.split, args.obj_id)
+                share = 4 * seconds / steps[name, "bf16"]
+                print(f"{name:>7} {method:>8} {seconds:>10.4f} {share:>22.1f}×")
 
 
 if __name__ == "__main__":
