@@ -258,6 +258,7 @@ class PoseEstimator:
         return_correspondences: bool = False,
         max_instances: int = 1,
         around: tuple[np.ndarray, float] | None = None,
+        maps: torch.Tensor | None = None,
     ) -> list[PoseEstimate] | PoseEstimate:
         """The pose of the object in ``rgb`` (H, W, 3) uint8 taken with ``K`` (3, 3).
 
@@ -268,13 +269,14 @@ class PoseEstimator:
                 the earlier ones left (sequential RANSAC); returns a list, best first.
             around: (centre (3,), radius) mm — query only points within the radius of a centre
                 (tracking: the previous frame's object centre and the object's radius + margin).
+            maps: this image's :meth:`features` when the caller already has them.
 
         Returns:
             A :class:`PoseEstimate` (a list of them when max_instances > 1). Never raises for an
             image without the object: the estimate then has score 0 and a reason.
         """
         began = time.perf_counter()
-        maps = self.timed_features(rgb, K)
+        maps = self.timed_features(rgb, K) if maps is None else maps
         timings = {"features": time.perf_counter() - began}
         mark = time.perf_counter()
         height, width = rgb.shape[:2]

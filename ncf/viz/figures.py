@@ -41,7 +41,11 @@ def write_figures(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    estimate = estimator.estimate(rgb, K, depth_range, return_correspondences=True)
+    maps = estimator.features(rgb, K) if isinstance(estimator, PoseEstimator) else None
+    if maps is None:  # a baseline: no field to reconstruct a surface from
+        estimate = estimator.estimate(rgb, K, depth_range, return_correspondences=True)
+    else:
+        estimate = estimator.estimate(rgb, K, depth_range, return_correspondences=True, maps=maps)
     pose = (estimate.cam_R_obj, estimate.cam_t_obj) if estimate.has_pose else None
     lo, size = bounding_box(model.vertices)
     files = {"input": out / "input.png", "overlay": out / "overlay.png"}
@@ -55,8 +59,7 @@ def write_figures(
         points = corr.pts_cam if corr.pts_cam is not None else corr.uv
         pts_obj = corr.pts_obj
     write_rgb(files["correspondences"], correspondence_overlay(rgb, K, points, pts_obj, lo, size))
-    if corr is not None and corr.pts_cam is not None and len(corr.pts_cam):
-        maps = estimator.features(rgb, K)
+    if maps is not None and corr is not None and len(corr.pts_cam):
         mesh = predicted_mesh(lambda p: estimator.field(maps, p), corr.pts_cam, lo, size)
         if mesh is not None:
             files["mesh"] = out / "mesh.ply"

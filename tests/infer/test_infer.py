@@ -53,6 +53,17 @@ def test_chunking_does_not_change_the_result(tiny_run, view):
     np.testing.assert_allclose(results[0].cam_t_obj, results[1].cam_t_obj, atol=1e-3)
 
 
+def test_given_feature_maps_are_used_as_they_are(tiny_run, view):
+    rgb, K = view
+    est = PoseEstimator.load(tiny_run)
+    own = est.estimate(rgb, K, (300.0, 800.0), return_correspondences=True)
+    given = est.estimate(rgb, K, (300.0, 800.0), return_correspondences=True,
+                         maps=est.features(rgb, K))  # fmt: skip
+    np.testing.assert_array_equal(given.correspondences.pts_obj, own.correspondences.pts_obj)
+    blank = est.estimate(rgb, K, (300.0, 800.0), maps=est.features(np.zeros_like(rgb), K))
+    assert blank.num_correspondences != own.num_correspondences  # not recomputed from rgb
+
+
 def test_no_correspondences_is_a_result_not_an_exception(tiny_run, view):
     rgb, K = view
     est = PoseEstimator.load(tiny_run)
