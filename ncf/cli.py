@@ -377,6 +377,14 @@ def train_command(
     ] = None,
     val_every: Annotated[int, typer.Option(min=1)] = 200,
     workers: Annotated[int, typer.Option(min=0, help="DataLoader worker processes.")] = 0,
+    roll_deg: Annotated[
+        float,
+        typer.Option(
+            min=0.0,
+            max=180.0,
+            help="Camera-roll augmentation: ± this many degrees (0: none, the paper's).",
+        ),
+    ] = 0.0,
 ) -> None:
     """Train NCF for one object (RMSProp, lr 1e-4, batch 4; DDP under torchrun)."""
     from ncf.config import PRESETS
@@ -399,7 +407,7 @@ def train_command(
         method=method, depth_input=depth_input, steps=steps, epochs=epochs,
         batch_size=batch_size, lr=lr, optimizer=optimizer, seed=seed, device=device,
         precision=precision, checkpoint_every=checkpoint_every, val_split=val_split,
-        val_every=val_every, workers=workers,
+        val_every=val_every, workers=workers, roll_deg=roll_deg,
     )  # fmt: skip
     bar = tqdm(total=None if epochs else steps, desc="train", unit="step",
                disable=not sys.stderr.isatty())  # fmt: skip

@@ -25,11 +25,13 @@ class Method:
     """None for NCF; full or visib: the GT mask the baseline learns."""
 
     def dataset(self, root: str, split: str, obj_id: int, model_cfg: ModelConfig,
-                samples: SampleConfig, augment: bool, seed: int) -> ObjectInstances:  # fmt: skip
+                samples: SampleConfig, augment: bool, seed: int,
+                roll_deg: float = 0.0) -> ObjectInstances:  # fmt: skip
         if self.mask is None:
-            return ObjectInstances(root, split, obj_id, model_cfg, samples, augment, seed)
+            return ObjectInstances(root, split, obj_id, model_cfg, samples, augment, seed,
+                                   roll_deg)  # fmt: skip
         return PixelInstances(
-            root, split, obj_id, model_cfg, samples, augment, seed, mask=self.mask
+            root, split, obj_id, model_cfg, samples, augment, seed, roll_deg, mask=self.mask
         )
 
     def model(self, model_cfg: ModelConfig) -> torch.nn.Module:

@@ -69,6 +69,10 @@ class TrainConfig:
     val_poses: int = 4
     """Held-out images whose pose is estimated at each validation (NCF only; 0: none)."""
     augment: bool = True
+    roll_deg: float = 0.0
+    """Camera-roll augmentation: each training image turned about the optical axis by a uniform
+    angle in ±roll_deg, its GT pose with it (exact; not in the paper, whose augmentation is
+    photometric only). 0: none."""
     samples: SampleConfig = dataclasses.field(default_factory=SampleConfig)
     """Query points per training image (the paper's counts by default)."""
 
@@ -188,7 +192,7 @@ def train(
         raise DataError("method", None, f"unknown {cfg.method!r}; choose from {', '.join(METHODS)}")
     method = METHODS[cfg.method]
     dataset = method.dataset(cfg.dataset, cfg.split, cfg.obj_id, model_cfg, cfg.samples,
-                             cfg.augment, cfg.seed)  # fmt: skip
+                             cfg.augment, cfg.seed, cfg.roll_deg)  # fmt: skip
     if cfg.epochs is not None:
         steps = math.ceil(cfg.epochs * len(dataset) / (cfg.batch_size * world))
         cfg = dataclasses.replace(cfg, steps=max(steps, 1), epochs=None)

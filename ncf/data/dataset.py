@@ -40,11 +40,20 @@ def coordinate_normalization(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return lo + size / 2.0, size / 2.0
 
 
-def remap_to_reference(rgb: np.ndarray, K: np.ndarray, model_cfg: ModelConfig) -> np.ndarray:
-    """(H_ref, W_ref, 3) uint8: the image as the reference camera would have taken it."""
+def remap_to_reference(
+    rgb: np.ndarray, K: np.ndarray, model_cfg: ModelConfig, R: np.ndarray | None = None
+) -> np.ndarray:
+    """(H_ref, W_ref, 3) uint8: the image as the reference camera would have taken it (turned
+    by ``R`` about its centre when given: see :func:`reference_homography`)."""
     cam = model_cfg.camera
-    H = reference_homography(K, reference_K(model_cfg))
+    H = reference_homography(K, reference_K(model_cfg), R)
     return cv2.warpPerspective(rgb, H, (cam.width, cam.height), flags=cv2.INTER_LINEAR)
+
+
+def camera_roll(angle: float) -> np.ndarray:
+    """(3, 3) the rotation of the camera frame by ``angle`` (radians) about its optical axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def augment(rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -89,10 +98,10 @@ class View:
     rng: np.random.Generator
     rgb: np.ndarray
     """(H_ref, W_ref, 3) uint8, remapped to the reference camera (and augmented)."""
-
-    @property
-    def gt(self) -> GroundTruth:
-        return self.example.gt
+    gt: GroundTruth
+    """The pose in the reference camera (the example's GT, turned with the camera roll)."""
+    roll: np.ndarray
+    """(3, 3) the camera roll applied (identity without roll augmentation)."""
 
 
 @dataclass
@@ -138,6 +147,7 @@ class ObjectInstances(torch.utils.data.Dataset):
         sample_cfg: SampleConfig | None = None,
         augment_images: bool = True,
         seed: int = 0,
+        roll_deg: float = 0.0,
     ) -> None:
         self.dataset = BopDataset(root)
         infos = self.dataset.models_info("models")
@@ -148,6 +158,7 @@ class ObjectInstances(torch.utils.data.Dataset):
         self.obj_id, self.split = obj_id, split
         self.model_cfg, self.sample_cfg = model_cfg, sample_cfg or SampleConfig()
         self.augment_images, self.seed, self.epoch = augment_images, seed, 0
+        self.roll_deg = roll_deg
         self.mesh = self.dataset.load_model(obj_id)
         self.radius = infos[obj_id].diameter / 2.0
         self.examples = [
@@ -165,14 +176,21 @@ class ObjectInstances(torch.utils.data.Dataset):
 
     def view(self, key: int | tuple[int, int]) -> View:
         """The image of example ``key`` (index, or (epoch, index)) remapped to the reference
-        camera and augmented, with its scene, GT and the example's random generator."""
+        camera and augmented — with ``roll_deg`` > 0 also turned about the optical axis by a
+        uniform angle in ±roll_deg, the GT pose turned with it (an exact re-rendering: the
+        camera only turns about its centre) — with its GT and the example's random generator."""
         epoch, index = key if isinstance(key, tuple) else (self.epoch, key)
         example = self.examples[index]
         rng = np.random.default_rng([self.seed, epoch, index])
-        rgb = remap_to_reference(self.source_rgb(index), example.K, self.model_cfg)
+        roll = np.eye(3)
+        if self.roll_deg > 0:
+            roll = camera_roll(np.deg2rad(rng.uniform(-self.roll_deg, self.roll_deg)))
+        rgb = remap_to_reference(self.source_rgb(index), example.K, self.model_cfg, roll)
         if self.augment_images:
             rgb = augment(rgb, rng)
-        return View(index, example, rng, rgb)
+        gt = example.gt
+        gt = GroundTruth(gt.obj_id, roll @ gt.cam_R_obj, roll @ gt.cam_t_obj)
+        return View(index, example, rng, rgb, gt, roll)
 
     def source_rgb(self, index: int) -> np.ndarray:
         """(H, W, 3) uint8: example ``index``'s image as stored (its own camera, no remap)."""

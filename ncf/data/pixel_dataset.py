@@ -44,7 +44,7 @@ class PixelInstances(ObjectInstances):
         mask = images.read_mask(mask_path)
         K = example.K
         cam = self.model_cfg.camera
-        H = reference_homography(K, reference_K(self.model_cfg))
+        H = reference_homography(K, reference_K(self.model_cfg), view.roll)
         mask_ref = cv2.warpPerspective(mask.astype(np.uint8), H, (cam.width, cam.height),
                                        flags=cv2.INTER_NEAREST) > 0  # fmt: skip
         hits = raycast([self.mesh], [(gt.cam_R_obj, gt.cam_t_obj)], reference_K(self.model_cfg),

@@ -158,9 +158,13 @@ def depth_to_distance(
     return depth.astype(np.float64) * factor
 
 
-def reference_homography(K_src: np.ndarray, K_ref: np.ndarray) -> np.ndarray:
+def reference_homography(
+    K_src: np.ndarray, K_ref: np.ndarray, R: np.ndarray | None = None
+) -> np.ndarray:
     """The 3×3 map that cv2.warpPerspective needs to re-render an image for another pinhole K of
-    the same camera centre and orientation (u_ref ≃ K_ref·K_src⁻¹·u_src).
+    the same camera centre (u_ref ≃ K_ref·R·K_src⁻¹·u_src), and with ``R`` (3, 3) a camera turned
+    about its centre so that a point x of the source camera frame is at R·x in the new one —
+    exact for a pinhole camera, whatever the scene's depth.
 
     OpenCV puts pixel centres on integer coordinates, we put them at +0.5 (module docstring), so
     the map is conjugated by that half-pixel shift here — the one place where it appears.
@@ -168,6 +172,7 @@ def reference_homography(K_src: np.ndarray, K_ref: np.ndarray) -> np.ndarray:
     Returns:
         (3, 3) float64 homography in OpenCV pixel coordinates, source → reference.
     """
-    H = np.asarray(K_ref, np.float64) @ np.linalg.inv(np.asarray(K_src, np.float64))
+    turn = np.eye(3) if R is None else np.asarray(R, np.float64)
+    H = np.asarray(K_ref, np.float64) @ turn @ np.linalg.inv(np.asarray(K_src, np.float64))
     shift = np.array([[1.0, 0.0, -0.5], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]])
     return shift @ H @ np.linalg.inv(shift)

@@ -110,3 +110,39 @@ def test_items_do_not_reread_the_scene_files(toy_copy, monkeypatch):
     np.testing.assert_array_equal(ds[1]["pts_cam"], before["pts_cam"])
     example = ds.examples[1]
     assert (example.scene_id, example.im_id, example.gt_id) == ds.items[1]
+
+
+@pytest.mark.parametrize("method", ["bl-full", "ncf"])
+def test_camera_roll_turns_the_image_and_the_pose_together(toy_root, method):
+    """The GT silhouette rendered at the rolled pose covers the mask file warped like the
+    image; the 3D targets are the rolled pose's."""
+    from ncf.data.dataset import reference_K
+    from ncf.data.images import read_mask
+    from ncf.data.render import raycast
+    from ncf.methods import METHODS
+
+    cfg = preset("tiny")
+    data = METHODS[method].dataset(toy_root, "test", 1, cfg, SMALL_SAMPLES, False, 3, 180.0)
+    cam = cfg.camera
+    angles = []
+    for index in range(len(data)):
+        view = data.view(index)
+        example = view.example
+        angles.append(np.degrees(np.arctan2(view.roll[1, 0], view.roll[0, 0])))
+        np.testing.assert_allclose(view.gt.cam_R_obj, view.roll @ example.gt.cam_R_obj)
+        H = reference_homography(example.K, reference_K(cfg), view.roll)
+        size = (cam.width, cam.height)
+        mask = read_mask(example.mask).astype(np.uint8)
+        mask = cv2.warpPerspective(mask, H, size, flags=cv2.INTER_NEAREST) > 0
+        hits = raycast([data.mesh], [(view.gt.cam_R_obj, view.gt.cam_t_obj)], reference_K(cfg),
+                       cam.width, cam.height)  # fmt: skip
+        silhouette = hits.depth > 0
+        assert (mask & silhouette).sum() / (mask | silhouette).sum() > 0.85
+        item = data[index]
+        if method == "ncf":
+            np.testing.assert_allclose(
+                item["coords_mm"] @ view.gt.cam_R_obj.T + view.gt.cam_t_obj,
+                item["pts_cam"],
+                atol=1e-3,
+            )
+    assert np.ptp(angles) > 30  # the rolls differ

@@ -86,3 +86,20 @@ def test_depth_to_distance_matches_the_bop_formula():
     y = (2 - K_LM[1, 2]) / K_LM[1, 1]
     assert dist[2, 3] == pytest.approx(1000.0 * np.sqrt(1 + x * x + y * y))
     assert dist[0, 0] == 0.0
+
+
+def test_reference_homography_of_a_turned_camera_moves_pixels_with_the_points():
+    from scipy.spatial.transform import Rotation
+
+    from ncf.geometry.camera import reference_homography
+
+    rng = np.random.default_rng(4)
+    K_src = np.array([[600.0, 0, 310.0], [0, 590.0, 250.0], [0, 0, 1]])
+    K_ref = np.array([[286.2, 0, 160.0], [0, 286.2, 120.0], [0, 0, 1]])
+    R = Rotation.from_rotvec([0.05, -0.08, 2.5]).as_matrix()
+    pts = np.c_[rng.uniform(-100, 100, (50, 2)), rng.uniform(300, 900, 50)]
+    H = reference_homography(K_src, K_ref, R)
+    src = np.c_[project(pts, K_src) - 0.5, np.ones(50)]  # OpenCV's pixel coordinates
+    mapped = src @ H.T
+    np.testing.assert_allclose(mapped[:, :2] / mapped[:, 2:] + 0.5, project(pts @ R.T, K_ref),
+                               atol=1e-9)  # fmt: skip
