@@ -31,8 +31,11 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=400)
     parser.add_argument("--preset", default="tiny")
     parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--camera-of", default=None,
-                        help="use this preset's reference camera (image size and focal length)")
+    parser.add_argument(
+        "--camera-of",
+        default=None,
+        help="use this preset's reference camera (image size and focal length)",
+    )
     args = parser.parse_args()
     torch.manual_seed(0)
     method = METHODS["ncf"]

@@ -46,6 +46,8 @@ class DemoRecipe:
     lr: float = 1e-3
     optimizer: str = "adam"
     precision: str = "bf16"
+    roll_deg: float = 0.0
+    """Camera-roll augmentation of the training images (TrainConfig.roll_deg)."""
 
     def synth_config(self) -> SynthConfig:
         return SynthConfig(
@@ -92,7 +94,7 @@ def train_models(
                 preset=recipe.preset, method=method, steps=recipe.steps,
                 batch_size=recipe.batch_size, lr=recipe.lr, optimizer=recipe.optimizer,
                 precision=recipe.precision, val_split="val_synth", val_every=500,
-                checkpoint_every=250, samples=SampleConfig(),
+                checkpoint_every=250, samples=SampleConfig(), roll_deg=recipe.roll_deg,
             )  # fmt: skip
             total = cfg.steps
             train(cfg, resume=True, progress=lambda log, n=name, k=total: progress(n, log.step, k))
@@ -133,6 +135,7 @@ def recipe_of(runs: dict[str, Path]) -> dict:
     any_run = next(iter(runs.values()))
     train = json.loads((any_run / "config.json").read_text(encoding="utf-8"))["train"]
     settings = {k: train[k] for k in ("preset", "batch_size", "lr", "optimizer")}
+    settings["roll_deg"] = train.get("roll_deg", 0.0)  # runs from before the option: none
     steps = sorted({trained_steps(path) or train["steps"] for path in runs.values()})
     settings["steps"] = " / ".join(str(s) for s in steps)
     return settings

@@ -190,11 +190,12 @@ def write_report(out: Path, data: Path, runs: dict[str, Path], evaluations: dict
     names = {k: v.name for k, v in builtin_objects().items()}
     occlusion_plot(out / "occlusion.png", mssd, inliers)
     trained = recipe_of(runs)
+    roll = f", camera roll ±{trained['roll_deg']:g}°" if trained["roll_deg"] else ""
     settings = (f"{recipe.test_images} test images {recipe.width}×{recipe.height}, built-in "
                 f"objects at {recipe.depth_range[0]:.0f}–{recipe.depth_range[1]:.0f} mm, 60 % of "
                 f"the targets occluded; models: {trained['preset']} preset, {trained['steps']} "
                 f"steps of batch {trained['batch_size']} ({trained['optimizer']}, lr "
-                f"{trained['lr']:g}) on {recipe.train_images} synthetic images")  # fmt: skip
+                f"{trained['lr']:g}{roll}) on {recipe.train_images} synthetic images")  # fmt: skip
     have = ", ".join(sorted(runs))
     body = f"""
 <h1>NCF demo: 6DoF pose from one RGB image, built-in objects</h1>
