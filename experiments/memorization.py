@@ -3,8 +3,9 @@
 A diagnostic for the training: N examples of one object (no augmentation, fixed query points),
 Adam, batches cycling over them; prints the coordinate and SDF errors on those same examples
 (`ncf.train.validate`) four times. With the tiny preset on the demo's pebble renders we measured
-8 images → 10.5 mm after 200 steps, 16 → 14.1 mm after 400, 64 → 22.8 mm after 400, against
-≈ 31 mm for predicting the object's centre.
+8 images → 10.5 mm after 200 steps, 16 → 14.1 mm after 400, 64 → 22.8 mm after 400 (23.2 mm
+with ``--camera-of small``, the object twice as large), against ≈ 31 mm for predicting the
+object's centre.
 
     .venv/bin/python experiments/memorization.py --dataset outputs/demo_training/data \\
         --split train_synth --obj-id 1 --images 16 --steps 400 [--preset tiny] [--lr 1e-3]
