@@ -166,13 +166,17 @@ class ObjectInstances(torch.utils.data.Dataset):
             for scene_id in self.dataset.scene_ids(split)
             for example in _visible_examples(self.dataset.scene(split, scene_id), obj_id)
         ]
-        self.items = [(e.scene_id, e.im_id, e.gt_id) for e in self.examples]
-        if not self.items:
+        if not self.examples:
             why = f"no visible instance of obj_id {obj_id} in split {split!r}"
             raise DataError(self.dataset.split_path(split), None, why)
 
+    @property
+    def items(self) -> list[tuple[int, int, int]]:
+        """(scene_id, im_id, gt_id) of every example."""
+        return [(e.scene_id, e.im_id, e.gt_id) for e in self.examples]
+
     def __len__(self) -> int:
-        return len(self.items)
+        return len(self.examples)
 
     def view(self, key: int | tuple[int, int]) -> View:
         """The image of example ``key`` (index, or (epoch, index)) remapped to the reference
