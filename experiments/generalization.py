@@ -18,8 +18,8 @@ import numpy as np
 import torch
 
 from ncf.config import SampleConfig
-from ncf.infer import PoseEstimator
-from ncf.methods import METHODS
+from ncf.inference.estimate import PoseEstimator
+from ncf.methods.registry import METHODS
 
 
 def split_errors(estimator: PoseEstimator, dataset: str, split: str, examples: int) -> str:

@@ -2,7 +2,7 @@
 
 A diagnostic for the training: N examples of one object (no augmentation, fixed query points),
 Adam, batches cycling over them; prints the coordinate and SDF errors on those same examples
-(`ncf.train.validate`) four times. With the tiny preset on the demo's pebble renders we measured
+(`ncf.training.loop.validate`) four times. With the tiny preset on the demo's pebble renders we measured
 8 images → 10.5 mm after 200 steps, 16 → 14.1 mm after 400, 64 → 22.8 mm after 400 (23.2 mm
 with ``--camera-of small``, the object twice as large), against ≈ 31 mm for predicting the
 object's centre.
@@ -19,8 +19,8 @@ import dataclasses
 import torch
 
 from ncf.config import preset
-from ncf.methods import METHODS
-from ncf.train import TrainConfig, _Targets, standardized_depth, validate
+from ncf.methods.registry import METHODS
+from ncf.training.loop import TrainConfig, _Targets, standardized_depth, validate
 
 
 def main() -> None:

@@ -7,7 +7,7 @@ methods=${*:-ncf bl-full bl-visib}
 .venv/bin/python - "$out" $methods <<'PY'
 import sys
 from pathlib import Path
-from ncf.demo import DemoRecipe, OBJECTS, synthesize_split, train_models
+from ncf.app.demo import DemoRecipe, OBJECTS, synthesize_split, train_models
 out, methods = Path(sys.argv[1]), tuple(sys.argv[2:])
 r = DemoRecipe()
 synthesize_split(out / "data", "train_synth", r.train_images, r.train_seed, r, workers=2)

@@ -1,3 +1,3 @@
-from ncf.cli import main
+from ncf.app.cli import main
 
 main()

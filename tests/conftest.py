@@ -9,7 +9,7 @@ import pytest
 import torch
 from hypothesis import settings
 
-from ncf.data.toy import write_toy_dataset
+from ncf.synth.toy import write_toy_dataset
 
 # Derandomised: a property test that fails, fails the same way on every run and machine.
 settings.register_profile("ncf", derandomize=True, deadline=None, max_examples=25)
@@ -51,7 +51,7 @@ def tiny_run(toy_root, tmp_path_factory) -> Path:
     """A tiny-preset run trained briefly on the toy dataset's object 1 (a box): enough to have
     a real run folder, not a good model."""
     from ncf.config import SampleConfig
-    from ncf.train import TrainConfig, train
+    from ncf.training.loop import TrainConfig, train
 
     out = tmp_path_factory.mktemp("runs") / "tiny"
     samples = SampleConfig(near_surface=600, in_sphere=100, in_frustum=100, inside=150, outside=150)
@@ -65,7 +65,7 @@ def tiny_run(toy_root, tmp_path_factory) -> Path:
 def tiny_baseline_run(toy_root, tmp_path_factory) -> Path:
     """A briefly trained tiny BL-visib run on the toy dataset's object 1."""
     from ncf.config import SampleConfig
-    from ncf.train import TrainConfig, train
+    from ncf.training.loop import TrainConfig, train
 
     out = tmp_path_factory.mktemp("runs") / "tiny_bl"
     train(TrainConfig(dataset=str(toy_root), split="test", obj_id=1, out=str(out), preset="tiny",

@@ -17,8 +17,8 @@ import numpy as np
 import open3d as o3d
 from safetensors.numpy import load_file, save_file
 
-from ncf.data.bop import BopDataset
-from ncf.data.files import atomic_path
+from ncf.bop import BopDataset
+from ncf.bop.files import atomic_path
 from ncf.errors import DataError
 from ncf.eval.evaluate import Evaluation
 from ncf.geometry.symmetry import symmetry_transforms

@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ncf.data.bop import BopDataset, load_targets
-from ncf.data.bop_files import ROTATION_TOLERANCE
-from ncf.data.files import save_json, write_text
-from ncf.data.results import Estimate, read_results
+from ncf.bop import BopDataset, load_targets
+from ncf.bop.files import save_json, write_text
+from ncf.bop.records import ROTATION_TOLERANCE
+from ncf.bop.results import Estimate, read_results
 from ncf.errors import DataError
-from ncf.eval.errors import EstimateErrors, compute_errors
 from ncf.eval.params import DATASETS, VSD_DELTA_DEFAULT, VSD_TAUS, parse_result_filename
+from ncf.eval.pose_errors import EstimateErrors, compute_errors
 from ncf.eval.scoring import GTInstance, Scores, average_time, score, valid_gts
 from ncf.geometry.transforms import rotation_error
 
@@ -142,7 +142,7 @@ def _params(dataset: BopDataset, split: str, results: Path, name: str | None):
     camera = dataset.sensor_camera(split)
     if camera is not None:
         return camera.width, camera.height, VSD_DELTA_DEFAULT
-    from ncf.data.images import image_size
+    from ncf.bop.images import image_size
 
     for scene_id in dataset.scene_ids(split):
         scene = dataset.scene(split, scene_id)

@@ -12,9 +12,9 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ncf.data.mesh import Mesh
-from ncf.data.visibility import silhouette_window, visible_mask
 from ncf.geometry.camera import depth_to_distance
+from ncf.geometry.mesh import Mesh
+from ncf.render.visibility import silhouette_window, visible_mask
 
 _SYM_BLOCK = 64  # symmetry transforms per block: bounds memory at 64 × M × 3 doubles
 

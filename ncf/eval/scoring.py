@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ncf.data.bop import GroundTruth, GroundTruthInfo, Target
-from ncf.eval.errors import EstimateErrors
+from ncf.bop import GroundTruth, GroundTruthInfo, Target
 from ncf.eval.params import CORRECT_THRESHOLDS, MSPD_THRESHOLDS, VSD_TAUS
+from ncf.eval.pose_errors import EstimateErrors
 
 
 @dataclass(frozen=True)

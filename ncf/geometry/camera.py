@@ -176,3 +176,10 @@ def reference_homography(
     H = np.asarray(K_ref, np.float64) @ turn @ np.linalg.inv(np.asarray(K_src, np.float64))
     shift = np.array([[1.0, 0.0, -0.5], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]])
     return shift @ H @ np.linalg.inv(shift)
+
+
+def camera_roll(angle: float) -> np.ndarray:
+    """(3, 3) the rotation of a camera frame by ``angle`` (radians) about its optical axis: a
+    point x of the camera frame is at camera_roll(angle) · x in the turned one."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

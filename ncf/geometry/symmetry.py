@@ -27,7 +27,7 @@ def symmetry_transforms(
     concatenated, not composed. Counts: 1 (none), 315 (one continuous axis), |D|·315.
 
     Args:
-        model_info: a :class:`ncf.data.bop.ModelInfo` or one ``models_info.json`` entry (a
+        model_info: a :class:`ncf.bop.ModelInfo` or one ``models_info.json`` entry (a
             mapping with optional ``symmetries_discrete`` / ``symmetries_continuous``).
         max_sym_disc_step: the largest allowed vertex displacement between two consecutive
             continuous steps, as a fraction of the diameter (BOP: 0.01).

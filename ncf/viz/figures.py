@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ncf.data.images import write_rgb
-from ncf.data.mesh import Mesh, bounding_box
-from ncf.data.ply import write_ply
-from ncf.infer import PoseEstimate, PoseEstimator
+from ncf.bop.images import write_rgb
+from ncf.bop.ply import write_ply
+from ncf.geometry.mesh import Mesh, bounding_box
+from ncf.inference.estimate import PoseEstimate, PoseEstimator
 from ncf.viz.overlay import correspondence_overlay, pose_overlay
 from ncf.viz.reconstruction import predicted_mesh, render_views
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ncf.data.mesh import Mesh
-from ncf.data.render import raycast
 from ncf.geometry.camera import project
+from ncf.geometry.mesh import Mesh
+from ncf.render.raycast import raycast
 
 ESTIMATE_COLOUR = (255, 60, 60)
 GT_COLOUR = (60, 255, 60)

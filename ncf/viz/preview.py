@@ -7,8 +7,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ncf.data.bop import BopDataset
-from ncf.data.images import write_rgb
+from ncf.bop import BopDataset
+from ncf.bop.images import write_rgb
 
 _PALETTE = np.array(
     [[230, 25, 75], [60, 180, 75], [255, 225, 25], [0, 130, 200], [245, 130, 48],

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 from skimage.measure import marching_cubes
 
-from ncf.data.mesh import Mesh
-from ncf.data.render import Light, SceneObject, render
+from ncf.geometry.mesh import Mesh
 from ncf.geometry.transforms import axis_angle_to_matrix
+from ncf.render.raycast import Light, SceneObject, render
 from ncf.viz.overlay import coordinate_colours
 
 

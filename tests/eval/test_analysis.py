@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ncf.cli import app
-from ncf.data.bop import BopDataset
+from ncf.app.cli import app
+from ncf.bop import BopDataset
 from ncf.errors import DataError
 from ncf.eval.analysis import (
     _bin_of,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ncf.cli import app
+from ncf.app.cli import app
 from ncf.errors import DataError
 from ncf.eval.evaluate import evaluate, write_evaluation
 from tests.conftest import BOP_EVAL_CHECK

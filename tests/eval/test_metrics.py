@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from ncf.data.objects import builtin_objects
-from ncf.data.render import raycast
 from ncf.eval import metrics
 from ncf.geometry import random_rotation, symmetry_transforms
 from ncf.geometry.camera import depth_to_distance
+from ncf.render.raycast import raycast
+from ncf.synth.objects import builtin_objects
 
 K = np.array([[572.4, 0.0, 325.3], [0.0, 573.6, 242.0], [0.0, 0.0, 1.0]])
 NO_SYM = (np.eye(3)[None], np.zeros((1, 3)))

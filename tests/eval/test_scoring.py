@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from ncf.data.bop import GroundTruth, GroundTruthInfo, Target
-from ncf.eval.errors import EstimateErrors
+from ncf.bop import GroundTruth, GroundTruthInfo, Target
+from ncf.eval.pose_errors import EstimateErrors
 from ncf.eval.scoring import match, score, valid_gts
 
 

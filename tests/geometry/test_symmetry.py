@@ -2,8 +2,8 @@ import numpy as np
 import open3d as o3d
 import pytest
 
-from ncf.data.bop import load_models_info
-from ncf.data.ply import read_ply
+from ncf.bop import load_models_info
+from ncf.bop.ply import read_ply
 from ncf.geometry import random_rotation, symmetry_transforms
 
 

@@ -10,11 +10,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from ncf.cli import app
-from ncf.data import bop_files
-from ncf.data.images import read_depth, read_mask, read_rgb
-from ncf.data.ply import read_ply
-from ncf.data.results import read_results
+from ncf.app.cli import app
+from ncf.bop import records as bop_files
+from ncf.bop.images import read_depth, read_mask, read_rgb
+from ncf.bop.ply import read_ply
+from ncf.bop.results import read_results
 from ncf.errors import DataError
 
 runner = CliRunner()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from safetensors.torch import load_file
 
-from ncf.data.results import read_results
+from ncf.bop.results import read_results
 
 NCF = [sys.executable, "-m", "ncf"]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}

@@ -5,7 +5,7 @@ import shutil
 
 from typer.testing import CliRunner
 
-from ncf.cli import app
+from ncf.app.cli import app
 
 runner = CliRunner()
 

@@ -1,6 +1,6 @@
 import numpy as np
 
-from ncf.data.objects import builtin_objects
+from ncf.synth.objects import builtin_objects
 from ncf.viz.overlay import ESTIMATE_COLOUR, GT_COLOUR, coordinate_colours, pose_overlay
 from ncf.viz.reconstruction import predicted_mesh, render_views
 

@@ -1,0 +1,222 @@
+"""``report.html`` of the demo: the method table in the layout of the paper's Table 1, the
+per-object table, the occlusion plots and a gallery of estimates (input, pose overlay, coloured
+correspondences, reconstructed mesh from two views). Images are written alongside the HTML."""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+import numpy as np
+
+from ncf.bop import BopDataset
+from ncf.bop.files import write_text
+from ncf.bop.images import write_rgb
+from ncf.eval import analysis
+from ncf.viz.overlay import pose_overlay
+
+SCORE_COLUMNS = (
+    ("AR", "bop19_average_recall"),
+    ("AR_VSD", "bop19_average_recall_vsd"),
+    ("AR_MSSD", "bop19_average_recall_mssd"),
+    ("AR_MSPD", "bop19_average_recall_mspd"),
+    ("Time (s)", "bop19_average_time_per_image"),
+)
+GALLERY_VISIBILITY = (1.0, 0.75, 0.5, 0.3)
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
+h1 { font-size: 1.6em; } h2 { margin-top: 1.6em; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; margin: 0.8em 0; }
+th, td { padding: 0.3em 0.9em; border-bottom: 1px solid #e4e4e4; text-align: right; }
+th:first-child, td:first-child { text-align: left; }
+tr.best td { font-weight: 600; }
+.gallery { display: grid; grid-template-columns: repeat(5, 1fr); gap: 6px; align-items: start; }
+.gallery img { width: 100%; border: 1px solid #ccc; }
+.gallery .caption { grid-column: 1 / -1; margin-top: 1em; font-weight: 600; }
+.small { color: #666; font-size: 0.9em; }
+figure { margin: 0; } figcaption { font-size: 0.8em; color: #555; text-align: center; }
+"""
+
+
+def _fmt(value) -> str:
+    if value is None or (isinstance(value, float) and not np.isfinite(value)):
+        return "–"
+    return f"{value:.3f}" if isinstance(value, float) else html.escape(str(value))
+
+
+def method_table(evaluations: dict) -> str:
+    """HTML table: one row per method, the paper's Table 1 columns."""
+    head = "".join(f"<th>{name}</th>" for name, _ in SCORE_COLUMNS)
+    rows = []
+    best = max(evaluations, key=lambda m: evaluations[m].scores.get(SCORE_COLUMNS[0][1], -1))
+    for method, ev in evaluations.items():
+        cells = "".join(f"<td>{_fmt(ev.scores.get(key))}</td>" for _, key in SCORE_COLUMNS)
+        css = ' class="best"' if method == best else ""
+        rows.append(f"<tr{css}><td>{html.escape(method)}</td>{cells}</tr>")
+    return f"<table><tr><th>Method</th>{head}</tr>{''.join(rows)}</table>"
+
+
+def object_table(evaluations: dict, names: dict[int, str]) -> str:
+    rows = analysis.ar_table(evaluations)
+    methods = list(evaluations)
+    head = "".join(f"<th>{html.escape(m)}</th>" for m in methods)
+    body = []
+    for row in rows:
+        label = row["obj_id"]
+        if label.isdigit():
+            label = f"{label} ({names.get(int(label), '?')})"
+        cells = "".join(f"<td>{_fmt(row[m])}</td>" for m in methods)
+        body.append(f"<tr><td>{html.escape(label)}</td>{cells}</tr>")
+    return f"<table><tr><th>Object</th>{head}</tr>{''.join(body)}</table>"
+
+
+def occlusion_plot(path: Path, mssd: dict, inliers: dict) -> None:
+    """Two panels against the visible fraction: correspondence inlier fraction and the mean
+    MSSD error relative to the diameter, one line per method (the paper's Fig. 3)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    centres = (analysis.VISIBILITY_EDGES[:-1] + analysis.VISIBILITY_EDGES[1:]) / 2
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for method, stats in inliers.items():
+        values = [np.nan if v is None else v for v in stats.all]
+        axes[0].plot(centres, values, "o-", lw=2, label=method)
+    axes[0].set(xlabel="visible fraction of the object", ylabel="inlier fraction",
+                title="Correspondence inliers (NCF: < 20 mm, baselines: < 4 px)",
+                xlim=(0, 1), ylim=(0, 1))  # fmt: skip
+    for method, values in mssd.items():
+        axes[1].plot(centres, [np.nan if v is None else v for v in values], "o-", lw=2,
+                     label=method)  # fmt: skip
+    axes[1].set(xlabel="visible fraction of the object", ylabel="MSSD / diameter (capped at 1)",
+                title="Pose error under occlusion (lower is better)", xlim=(0, 1),
+                ylim=(0, 1.05))  # fmt: skip
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def pick_gallery(
+    data: Path, obj_ids: set[int], count: int = 4
+) -> list[tuple[int, int, int, float]]:
+    """(scene_id, im_id, gt_id, visib_fract) of test instances whose visible fractions are
+    nearest to GALLERY_VISIBILITY, one per image."""
+    dataset = BopDataset(data)
+    candidates = []
+    for scene_id in dataset.scene_ids("test"):
+        scene = dataset.scene("test", scene_id)
+        for im_id, gts in (scene.gt or {}).items():
+            for gt_id, gt in enumerate(gts):
+                fract = scene.gt_info[im_id][gt_id].visib_fract
+                if gt.obj_id in obj_ids and fract >= 0.1:
+                    candidates.append((scene_id, im_id, gt_id, fract))
+    chosen, used = [], set()
+    for target in GALLERY_VISIBILITY[:count]:
+        ranked = sorted(candidates, key=lambda c: abs(c[3] - target))
+        for c in ranked:
+            if (c[0], c[1]) not in used:
+                chosen.append(c)
+                used.add((c[0], c[1]))
+                break
+    return chosen
+
+
+def gallery(out: Path, data: Path, runs: dict[str, Path], depth_range: tuple[float, float]) -> str:
+    """Writes the gallery images under out/gallery and returns its HTML."""
+    from ncf.app.demo import METHOD_NAMES, run_name
+    from ncf.methods.baseline import load_estimator
+    from ncf.viz.figures import write_figures
+
+    dataset = BopDataset(data)
+    obj_ids = {int(name.split("obj")[1]) for name in runs if name.startswith("ncf_")}
+    estimators: dict[str, object] = {}  # one load per run, not per gallery image
+
+    def estimator_of(name: str):
+        if name not in estimators:
+            estimators[name] = load_estimator(runs[name])
+        return estimators[name]
+
+    parts = []
+    for scene_id, im_id, gt_id, fract in pick_gallery(data, obj_ids):
+        scene = dataset.scene("test", scene_id)
+        gt = scene.gt[im_id][gt_id]
+        rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
+        folder = out / "gallery" / f"{scene_id:06d}_{im_id:06d}_{gt.obj_id:02d}"
+        mesh = dataset.load_model(gt.obj_id)
+        estimator = estimator_of(run_name("ncf", gt.obj_id))
+        figures = write_figures(estimator, rgb, K, depth_range, folder, mesh,
+                                (gt.cam_R_obj, gt.cam_t_obj))  # fmt: skip
+        tiles = [("input", "input"), ("overlay", "NCF pose (red) vs GT (green)"),
+                 ("correspondences", "NCF correspondences, coloured by y")]  # fmt: skip
+        tiles += [("mesh_camera", "predicted surface, camera view"),
+                  ("mesh_novel", "predicted surface, turned 60°")]  # fmt: skip
+        for method in ("bl-full", "bl-visib"):
+            name = run_name(method, gt.obj_id)
+            if name not in runs:
+                continue
+            result = estimator_of(name).estimate(rgb, K, depth_range)
+            pose = (result.cam_R_obj, result.cam_t_obj) if result.has_pose else None
+            path = folder / f"overlay_{method}.png"
+            write_rgb(path, pose_overlay(rgb, mesh, K, pose, (gt.cam_R_obj, gt.cam_t_obj)))
+            figures.files[f"overlay_{method}"] = path
+            tiles.append((f"overlay_{method}", f"{METHOD_NAMES[method]} pose vs GT"))
+        caption = (f"scene {scene_id}, image {im_id}: object {gt.obj_id}, "
+                   f"{fract:.0%} visible")  # fmt: skip
+        parts.append(f'<div class="caption">{html.escape(caption)}</div>')
+        for key, label in tiles:
+            if key in figures.files:
+                rel = figures.files[key].relative_to(out).as_posix()
+                parts.append(f'<figure><img src="{rel}" alt="{html.escape(label)}">'
+                             f"<figcaption>{html.escape(label)}</figcaption></figure>")  # fmt: skip
+            else:
+                parts.append(
+                    f"<figure><figcaption>{html.escape(label)}: none</figcaption></figure>"
+                )
+    return f'<div class="gallery">{"".join(parts)}</div>'
+
+
+def write_report(out: Path, data: Path, runs: dict[str, Path], evaluations: dict, mssd: dict,
+                 inliers: dict, recipe) -> Path:  # fmt: skip
+    """Writes out/report.html (+ occlusion.png and the gallery) and returns its path."""
+    from ncf.app.demo import recipe_of
+    from ncf.synth.objects import builtin_objects
+
+    names = {k: v.name for k, v in builtin_objects().items()}
+    occlusion_plot(out / "occlusion.png", mssd, inliers)
+    trained = recipe_of(runs)
+    roll = f", camera roll ±{trained['roll_deg']:g}°" if trained["roll_deg"] else ""
+    settings = (f"{recipe.test_images} test images {recipe.width}×{recipe.height}, built-in "
+                f"objects at {recipe.depth_range[0]:.0f}–{recipe.depth_range[1]:.0f} mm, 60 % of "
+                f"the targets occluded; models: {trained['preset']} preset, {trained['steps']} "
+                f"steps of batch {trained['batch_size']} ({trained['optimizer']}, lr "
+                f"{trained['lr']:g}{roll}) on {recipe.train_images} synthetic images")  # fmt: skip
+    have = ", ".join(sorted(runs))
+    body = f"""
+<h1>NCF demo: 6DoF pose from one RGB image, built-in objects</h1>
+<p class="small">Models used: {html.escape(have)}; objects without a model count as missed.
+These CPU-trained models are weak (README, "Training status"): the numbers below are what they
+reach, not what the method reaches with the paper's training.</p>
+<p class="small">{html.escape(settings)}. BOP'19 metrics computed by <code>ncf evaluate</code>
+(the official toolkit's numbers); time = wall time per image for all its objects on this
+machine.</p>
+<h2>Methods (the layout of the paper's Table 1)</h2>
+{method_table(evaluations)}
+<h2>Per object (AR)</h2>
+{object_table(evaluations, names)}
+<h2>Occlusion</h2>
+<img src="occlusion.png" alt="inlier fraction and MSSD recall against the visible fraction"
+ style="max-width:100%">
+<h2>Gallery</h2>
+{gallery(out, data, runs, recipe.depth_range)}
+"""
+    page = (f'<!doctype html><html lang="en"><head><meta charset="utf-8"><title>NCF demo'
+            f"</title><style>{_STYLE}</style></head><body>{body}</body></html>\n")  # fmt: skip
+    path = out / "report.html"
+    write_text(path, page)
+    return path

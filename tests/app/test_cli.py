@@ -1,0 +1,184 @@
+import json
+import subprocess
+import sys
+
+import pytest
+from typer.testing import CliRunner
+
+from ncf.app.cli import app
+
+runner = CliRunner()
+
+
+def test_check_dataset_prints_a_summary(toy_root):
+    result = runner.invoke(app, ["check-dataset", str(toy_root), "--split", "test"])
+    assert result.exit_code == 0, result.output
+    assert "2 objects (1, 2)" in result.stdout
+    assert "test: 1 scenes, 3 images, 6 instances" in result.stdout
+    assert "visib_fract histogram" in result.stdout and "status    ok" in result.stdout
+
+
+def test_bad_dataset_exits_2_with_one_line_per_problem(toy_copy):
+    gt = toy_copy / "test" / "000001" / "scene_gt.json"
+    content = json.loads(gt.read_text())
+    content["0"][0]["cam_R_m2c"] = [1, 0, 0, 0, 1, 0, 0, 0, 2]
+    gt.write_text(json.dumps(content))
+    result = runner.invoke(app, ["check-dataset", str(toy_copy)])
+    assert result.exit_code == 2
+    (line,) = result.stderr.strip().splitlines()
+    assert line.startswith("error: ") and 'scene_gt.json: "0"[0].cam_R_m2c: not a rotation' in line
+
+
+def test_missing_split_and_folder_exit_2(toy_root, tmp_path):
+    result = runner.invoke(app, ["check-dataset", str(toy_root), "--split", "val"])
+    assert result.exit_code == 2 and "split not found" in result.stderr
+    result = runner.invoke(app, ["check-dataset", str(tmp_path / "none")])
+    assert result.exit_code == 2 and "dataset folder not found" in result.stderr
+
+
+def test_toy_dataset_refuses_a_non_empty_folder(tmp_path):
+    (tmp_path / "x").write_text("keep me")
+    result = runner.invoke(app, ["toy-dataset", str(tmp_path)])
+    assert result.exit_code == 2 and "not empty" in result.stderr
+    assert (tmp_path / "x").read_text() == "keep me"
+
+
+def test_real_process_prints_no_traceback(toy_copy):
+    (toy_copy / "test" / "000001" / "scene_camera.json").write_text('{"0": {"cam_K": [1, 2, 3]}}')
+    proc = subprocess.run(
+        [sys.executable, "-m", "ncf", "check-dataset", str(toy_copy)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert 'scene_camera.json: "0".cam_K: expected 9 numbers, got 3' in proc.stderr
+
+
+def test_synth_objects_and_preview_commands(tmp_path):
+    out = tmp_path / "ds"
+    args = ["synth", "--objects", "builtin", "--out", str(out), "--split", "train_synth"]
+    small = ["--num-images", "2", "--width", "160", "--height", "120", "--depth-range", "250,500"]
+    result = runner.invoke(app, args + small)
+    assert result.exit_code == 0, result.output
+    assert "wrote 2 images in 1 scenes" in result.stdout
+    result = runner.invoke(app, args + small)  # resuming a finished split keeps it
+    assert result.exit_code == 0 and "kept 2 finished" in result.stdout
+    assert runner.invoke(app, ["check-dataset", str(out)]).exit_code == 0
+    result = runner.invoke(
+        app, ["preview", str(out), "--split", "train_synth", "--out", str(tmp_path / "p.png")]
+    )
+    assert result.exit_code == 0 and (tmp_path / "p.png").is_file()
+    result = runner.invoke(app, ["objects", "--out", str(tmp_path / "models")])
+    assert result.exit_code == 0 and "obj 4: ruler" in result.stdout
+    assert len(list((tmp_path / "models").glob("obj_*.ply"))) == 4
+
+
+def test_synth_bad_input_is_one_line_exit_2(tmp_path):
+    base = ["synth", "--out", str(tmp_path / "o"), "--split", "s", "--num-images", "1"]
+    cases = [
+        (["--objects", "builtin", "--depth-range", "900,300"], "need 0 < NEAR < FAR"),
+        (["--objects", "builtin", "--depth-range", "abc"], "expected two numbers"),
+        ([], "exactly one of --models DIR or --objects builtin"),
+        (["--models", str(tmp_path)], "no obj_XXXXXX.ply models"),
+        (["--objects", "builtin", "--obj-ids", "7"], "unknown ids [7]"),
+    ]
+    for extra, message in cases:
+        result = runner.invoke(app, base + extra)
+        assert result.exit_code == 2, (extra, result.output)
+        (line,) = result.stderr.strip().splitlines()
+        assert message in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_estimate_a_split_writes_a_results_csv(tiny_run, toy_root, tmp_path):
+    from ncf.bop.results import read_results
+
+    out = tmp_path / "res" / "ncf_toy-test.csv"
+    corr = tmp_path / "corr"
+    args = ["estimate", "--run", str(tiny_run), "--dataset", str(toy_root), "--split", "test",
+            "--out", str(out), "--save-correspondences", str(corr)]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    rows = read_results(out)
+    assert all(r.obj_id == 1 for r in rows)
+    assert len({(r.scene_id, r.im_id) for r in rows}) <= 3
+    assert not (out.parent / (out.name + ".partial")).exists()
+    assert len(list(corr.glob("*.safetensors"))) >= 1
+
+
+def test_estimate_resumes_from_the_finished_images(tiny_run, toy_root, tmp_path, monkeypatch):
+    import ncf.inference.split as split_module
+    from ncf.bop.results import read_results
+
+    out = tmp_path / "r.csv"
+    calls = []
+    original = split_module.PoseEstimator.estimate
+
+    def interrupted(self, *args, **kwargs):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(split_module.PoseEstimator, "estimate", interrupted)
+    args = ["estimate", "--run", str(tiny_run), "--dataset", str(toy_root), "--out", str(out)]
+    runner.invoke(app, args)
+    assert not out.exists()  # never a half-written CSV
+    partial = out.with_name("r.csv.partial")
+    assert len(partial.read_text().splitlines()) == 3  # settings + 2 finished images
+    monkeypatch.setattr(split_module.PoseEstimator, "estimate", original)
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "(2 done before)" in result.output
+    assert not partial.exists()
+    assert {r.im_id for r in read_results(out)} <= {0, 1, 2}
+
+
+def test_estimate_one_image_writes_json_and_overlay(tiny_run, toy_root, tmp_path):
+    import json
+
+    image = toy_root / "test" / "000001" / "rgb" / "000000.png"
+    if not image.exists():
+        image = next((toy_root / "test" / "000001" / "rgb").iterdir())
+    args = ["estimate", "--run", str(tiny_run), "--image", str(image), "--K", "300,300,160,120",
+            "--depth-range", "300,800", "--json", str(tmp_path / "p.json"),
+            "--overlay", str(tmp_path / "p.png")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    content = json.loads((tmp_path / "p.json").read_text())
+    assert content["obj_id"] == 1 and len(content["cam_R_obj"]) == 9
+    assert (tmp_path / "p.png").is_file()
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--K", "1,2,3"], "--K"),
+        (["--K", "300,300,160,120", "--depth-range", "800,300"], "--depth-range"),
+        (["--K", "300,300,160,120", "--depth-range", "300,800"], "--json"),
+    ],
+)
+def test_estimate_bad_options_exit_2(tiny_run, toy_root, tmp_path, extra, message):
+    image = next((toy_root / "test" / "000001" / "rgb").iterdir())
+    result = runner.invoke(app, ["estimate", "--run", str(tiny_run), "--image", str(image), *extra])
+    assert result.exit_code == 2
+    assert message in result.output
+
+
+def test_estimate_with_a_folder_that_is_not_a_run_exits_2(tmp_path, toy_root):
+    result = runner.invoke(app, ["estimate", "--run", str(tmp_path), "--dataset", str(toy_root),
+                                 "--out", str(tmp_path / "x.csv")])  # fmt: skip
+    assert result.exit_code == 2 and "config.json" in result.output
+
+
+def test_visualize_writes_the_pictures(tiny_run, toy_root, tmp_path):
+    from ncf.bop.images import read_rgb
+
+    args = ["visualize", "--run", str(tiny_run), "--dataset", str(toy_root), "--scene-id", "1",
+            "--im-id", "0", "--out", str(tmp_path / "fig")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    for name in ("input", "overlay", "correspondences"):
+        assert read_rgb(tmp_path / "fig" / f"{name}.png").shape == (240, 320, 3)

@@ -1,0 +1,110 @@
+import csv
+import os
+import subprocess
+import sys
+
+import pytest
+from safetensors.torch import load_file
+
+from ncf.config import SampleConfig
+from ncf.errors import DataError
+from ncf.training.loop import TrainConfig, train
+
+SAMPLES = SampleConfig(near_surface=600, in_sphere=100, in_frustum=100, inside=150, outside=150)
+
+
+def config(toy_root, out, **kwargs):
+    fields = dict(
+        dataset=str(toy_root), split="test", obj_id=1, out=str(out), preset="tiny", steps=6,
+        batch_size=2, lr=1e-3, checkpoint_every=3, log_every=1, samples=SAMPLES,
+    )  # fmt: skip
+    return TrainConfig(**{**fields, **kwargs})
+
+
+def test_resume_gives_the_same_losses_as_an_uninterrupted_run(toy_root, tmp_path):
+    straight = [log.loss for log in train(config(toy_root, tmp_path / "a"))]
+    first = train(config(toy_root, tmp_path / "b", steps=3))
+    second = train(config(toy_root, tmp_path / "b"), resume=True)
+    assert [log.step for log in second] == [4, 5, 6]
+    assert [log.loss for log in first + second] == pytest.approx(straight, rel=1e-5)
+    weights = load_file(str(tmp_path / "b" / "weights.safetensors"))
+    assert any(k.startswith("field.layers") for k in weights)
+    rows = list(csv.DictReader(open(tmp_path / "b" / "log.csv")))
+    assert [int(r["step"]) for r in rows] == [1, 2, 3, 4, 5, 6]
+    assert (tmp_path / "b" / "config.json").is_file()
+
+
+def test_training_reduces_the_loss_and_validates(toy_root, tmp_path):
+    run = config(toy_root, tmp_path / "c", steps=40, checkpoint_every=40, augment=False,
+                 val_split="test", val_every=20, val_examples=3)  # fmt: skip
+    logs = train(run)
+    first = sum(log.loss for log in logs[:5]) / 5
+    last = sum(log.loss for log in logs[-5:]) / 5
+    assert last < 0.8 * first
+    rows = list(csv.DictReader(open(tmp_path / "c" / "val.csv")))
+    assert [int(r["step"]) for r in rows] == [20, 40]
+    assert float(rows[1]["coord_error_mm"]) < float(rows[0]["coord_error_mm"])
+    assert 0 < float(rows[1]["sdf_error_mm"]) <= 5.0
+
+
+def test_dataloader_workers_give_the_same_batches(toy_root, tmp_path):
+    a = [log.loss for log in train(config(toy_root, tmp_path / "w0", steps=3))]
+    b = [log.loss for log in train(config(toy_root, tmp_path / "w2", steps=3, workers=2))]
+    assert a == pytest.approx(b, rel=1e-6)
+
+
+def test_bad_object_is_a_data_error(toy_root, tmp_path):
+    with pytest.raises(DataError, match="unknown obj_id"):
+        train(config(toy_root, tmp_path / "d", obj_id=9))
+
+
+def test_ddp_on_two_cpu_processes_matches_one_process(toy_root, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("RANK", "WORLD_SIZE")}
+    env["OMP_NUM_THREADS"] = "1"
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2",
+           "--master-port", "29517", "-m", "ncf", "train", "--dataset", str(toy_root),
+           "--split", "test", "--obj-id", "1", "--out", str(tmp_path / "two"), "--preset", "tiny",
+           "--steps", "3", "--batch-size", "1", "--lr", "1e-3", "--checkpoint-every", "3",
+           "--device", "cpu"]  # fmt: skip
+    # The CLI samples the paper's query-point counts: the single process does the same, with
+    # the batch of both processes (DDP averages their gradients; GroupNorm is per example).
+    one = config(toy_root, tmp_path / "one", steps=3, samples=SampleConfig(), device="cpu")
+    single = train(one)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = list(csv.DictReader(open(tmp_path / "two" / "log.csv")))
+    assert float(rows[-1]["loss"]) == pytest.approx(single[-1].loss, rel=1e-3)
+
+
+def test_depth_input_is_standardized_from_the_training_data(toy_root, tmp_path):
+    import json
+
+    import numpy as np
+
+    from ncf.bop import BopDataset
+
+    train(config(toy_root, tmp_path / "s", steps=1))
+    field = json.loads((tmp_path / "s" / "config.json").read_text())["model"]["field"]
+    # The toy box is 60 × 40 × 30 mm: radius √(30² + 20² + 15²) = 39.05 mm.
+    assert field["depth_unit_mm"] == pytest.approx(0.5 * 39.05, abs=0.01)
+    depths = [g.cam_t_obj[2] for gts in BopDataset(toy_root).scene("test", 1).gt.values()
+              for g in gts if g.obj_id == 1]  # fmt: skip
+    assert min(depths) <= field["depth_centre_mm"] <= max(depths)
+    train(config(toy_root, tmp_path / "r", steps=1, depth_input="raw"))
+    raw = json.loads((tmp_path / "r" / "config.json").read_text())["model"]["field"]
+    assert raw["depth_unit_mm"] == 0.0
+    assert np.isfinite(field["depth_centre_mm"])
+
+
+def test_epochs_set_the_steps_and_validation_estimates_poses(toy_root, tmp_path):
+    run = config(toy_root, tmp_path / "e", epochs=2.0, val_split="test", val_every=100,
+                 val_examples=2, val_poses=2)  # fmt: skip
+    logs = train(run)
+    # 2 epochs of the toy split's instances of object 1 at batch 2.
+    from ncf.config import preset
+    from ncf.datasets.instances import ObjectInstances
+
+    n = len(ObjectInstances(toy_root, "test", 1, preset("tiny")))
+    assert logs[-1].step == -(-2 * n // 2)
+    rows = list(csv.DictReader(open(tmp_path / "e" / "val.csv")))
+    assert 0.0 <= float(rows[-1]["pose_recall_mssd"]) <= 1.0
