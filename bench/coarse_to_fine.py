@@ -15,9 +15,9 @@ import argparse
 
 import numpy as np
 
-from ncf.data.bop import BopDataset
-from ncf.infer import InferenceConfig
-from ncf.infer_baseline import load_estimator
+from ncf.bop import BopDataset
+from ncf.inference.estimate import InferenceConfig
+from ncf.methods.baseline import load_estimator
 
 
 def main() -> None:

@@ -28,11 +28,11 @@ import torch
 from _common import matmul_rate
 
 from ncf.config import preset
-from ncf.data.objects import builtin_objects
-from ncf.data.samples import PosedModel
-from ncf.infer import InferenceConfig, PoseEstimator
+from ncf.datasets.queries import PosedModel
+from ncf.inference.estimate import InferenceConfig, PoseEstimator
 from ncf.models.field import NCF
 from ncf.models.info import model_info
+from ncf.synth.objects import builtin_objects
 
 K = np.array([[572.4114, 0.0, 325.2611], [0.0, 573.57043, 242.04899], [0.0, 0.0, 1.0]])
 WIDTH, HEIGHT, DEPTH_RANGE = 640, 480, (346.0, 1500.0)

@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ncf.data import bop
-from ncf.data.results import Estimate, write_results
-from ncf.data.synth import SynthConfig
-from ncf.data.synth_dataset import SynthJob, synthesize
+from ncf import bop
+from ncf.bop.results import Estimate, write_results
 from ncf.eval.evaluate import evaluate
 from ncf.geometry import axis_angle_to_matrix
+from ncf.synth.scene import SynthConfig
+from ncf.synth.writer import SynthJob, synthesize
 
 LMO_MODELS = Path(__file__).resolve().parents[2] / "shared" / "data" / "lmo" / "models"
 

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ncf.data.objects import builtin_objects
-from ncf.data.render import SceneObject, build_scene, camera_rays
-from ncf.data.synth import LM_K, SynthConfig
-from ncf.data.synth_dataset import SynthJob, synthesize
+from ncf.render.raycast import SceneObject, build_scene, camera_rays
+from ncf.synth.objects import builtin_objects
+from ncf.synth.scene import LM_K, SynthConfig
+from ncf.synth.writer import SynthJob, synthesize
 
 
 def images_per_second(images: int, workers: int) -> float:

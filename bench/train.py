@@ -58,7 +58,7 @@ def step_fn(name: str, precision: str, device: str, batch: int = 4, points: int 
 def data_seconds(name: str, method: str, data: str, split: str, obj_id: int, count: int = 20):
     """Median seconds to prepare one training example (one process, one thread)."""
     from ncf.config import SampleConfig
-    from ncf.methods import METHODS
+    from ncf.methods.registry import METHODS
 
     dataset = METHODS[method].dataset(data, split, obj_id, preset(name), SampleConfig(), True, 0)
     dataset[0]  # the first item pays for imports and caches
