@@ -1,13 +1,30 @@
-"""Frozen dataclass configs: every knob typed and documented, and the presets.
+"""Frozen dataclass configs — every knob typed and documented, each default declared once —
+and the network presets. The CLI is generated from these classes (:mod:`ncf.app.options`).
 
-The ``paper`` preset is the network of the paper (PIFu's sizes, DESIGN.md §2); ``small`` trains on
-a CPU in about an hour per object; ``tiny`` is for tests and the demo. Presets differ only in sizes.
+The ``paper`` preset is the network of the paper (PIFu's sizes); ``small`` and ``tiny`` are
+smaller full-image networks; ``zoom`` and ``zoom-tiny`` are object-centric (zoom mode).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Literal
+
+INLIER_THRESHOLD_MM = 20.0
+"""The paper's inlier distance τ of Kabsch-RANSAC (NCF), mm."""
+INLIER_THRESHOLD_PX = 4.0
+"""The paper's inlier reprojection error of PnP-RANSAC (baselines), pixels."""
+
+MethodName = Literal["ncf", "bl-full", "bl-visib"]
+"""ncf, or the paper's 2D-3D baselines: BL-full (learns the full silhouette) and BL-visib (the
+visible part)."""
+PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-tiny"]
+Precision = Literal["fp32", "bf16"]
+Device = Literal["auto", "cpu", "cuda"]
+OptimizerName = Literal["rmsprop", "adam", "adamw"]
+Schedule = Literal["constant", "cosine"]
+DepthInput = Literal["standardized", "raw"]
 
 
 @dataclass(frozen=True)
@@ -89,12 +106,64 @@ class SampleConfig:
 
 
 @dataclass(frozen=True)
+class ZoomConfig:
+    """Object-centric mode: the network sees a zoom onto each object instance, a virtual camera
+    with the real one's centre, turned to look at the object's estimated centre, whose focal
+    length makes the bounding sphere at the estimated distance span ``fill`` of a ``size`` ×
+    ``size`` image (:mod:`ncf.geometry.zoom`)."""
+
+    size: int = 64
+    """Zoomed image width = height, pixels (a multiple of 4 · 2^depth of the encoder)."""
+    fill: float = 0.8
+    """Share of the zoomed image that the bounding sphere spans."""
+    depth_extent: float = 2.0
+    """Test-time query points lie at the estimated distance ± this many object radii."""
+    cells: int = 16
+    """Test-time query voxel edge = the object's diameter / cells."""
+
+
+@dataclass(frozen=True)
+class ZoomSampleConfig:
+    """Zoom mode's query points: computed once per training instance and cached (a zoom only
+    turns the camera about its centre, so they stay exact), then drawn per step."""
+
+    near_surface: int = 6_000
+    surface_sigma: float = 2.5
+    """Gaussian offset (mm) of the near-surface candidates from surface samples."""
+    in_sphere: int = 1_000
+    in_ball: int = 2_000
+    ball_radius: float = 3.0
+    """Candidates uniform in a ball of this many object radii around the centre: it covers
+    the query box of every jittered zoom."""
+    inside: int = 2_000
+    outside: int = 2_000
+    """Cached per instance: this many candidates inside and outside the model."""
+    per_view: int = 1_024
+    """Query points per training example, drawn from the cached ones that fall in the zoom."""
+    mask_pixels: int = 1_024
+    other_pixels: int = 1_024
+    """The zoomed baselines' training pixels per example: in the GT mask, and elsewhere."""
+
+
+@dataclass(frozen=True)
 class ModelConfig:
     encoder: EncoderConfig = dataclasses.field(default_factory=EncoderConfig)
     field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
     camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
+    """The full-image reference camera (unused in zoom mode)."""
     loss: LossConfig = dataclasses.field(default_factory=LossConfig)
+    zoom: ZoomConfig | None = None
+    """None: full-image mode (the paper's); else object-centric zoom mode."""
 
+    @property
+    def image_size(self) -> tuple[int, int]:
+        """(width, height) of the network's input image: the zoom's or the reference camera's."""
+        if self.zoom is not None:
+            return self.zoom.size, self.zoom.size
+        return self.camera.width, self.camera.height
+
+
+_ZOOM_ENCODER = EncoderConfig(stem_channels=32, channels=64, stacks=1, depth=2, norm_groups=8)
 
 PRESETS: dict[str, ModelConfig] = {
     "paper": ModelConfig(),
@@ -107,6 +176,14 @@ PRESETS: dict[str, ModelConfig] = {
         encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),
         field=FieldConfig(hidden=(64, 64, 32, 32)),
         camera=CameraConfig(width=160, height=120, focal=143.1029),
+    ),
+    "zoom": ModelConfig(
+        encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)), zoom=ZoomConfig()
+    ),
+    "zoom-tiny": ModelConfig(
+        encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),
+        field=FieldConfig(hidden=(64, 64, 32, 32)),
+        zoom=ZoomConfig(size=32),
     ),
 }
 
@@ -124,9 +201,101 @@ def model_config_from_dict(content: dict) -> ModelConfig:
     field = dict(content.get("field", {}))
     if "hidden" in field:
         field["hidden"] = tuple(field["hidden"])
+    zoom = content.get("zoom")
     return ModelConfig(
         encoder=EncoderConfig(**content.get("encoder", {})),
         field=FieldConfig(**field),
         camera=CameraConfig(**content.get("camera", {})),
         loss=LossConfig(**content.get("loss", {})),
+        zoom=None if zoom is None else ZoomConfig(**zoom),
     )
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run (``ncf train``)."""
+
+    dataset: str
+    """BOP dataset folder."""
+    split: str
+    """Training split, e.g. train_synth or train_pbr."""
+    obj_ids: tuple[int, ...]
+    """The objects to train for: one for full-image presets, any number in zoom mode (one
+    shared network)."""
+    out: str
+    """Run folder (weights, config, state, logs)."""
+    preset: PresetName = "small"
+    """Network sizes and mode (zoom presets are object-centric)."""
+    method: MethodName = "ncf"
+    depth_input: DepthInput = "standardized"
+    """Full-image NCF's depth input: standardized (centred on the training depths, in half
+    object radii; learns several times faster) or raw (the paper's z/f)."""
+    steps: int = 1000
+    """Optimizer steps (a resumed run continues to this many)."""
+    epochs: float | None = None
+    """Train this many epochs instead: steps = epochs × instances / (batch size × processes)."""
+    batch_size: int = 4
+    lr: float = 1e-4
+    optimizer: OptimizerName = "rmsprop"
+    """rmsprop (the paper's), adam or adamw (learn faster on short CPU budgets)."""
+    schedule: Schedule = "constant"
+    """Learning rate after the warm-up: constant (the paper's) or cosine decay to 0 at --steps."""
+    warmup_steps: int = 0
+    """Linear learning-rate warm-up over this many steps."""
+    seed: int = 0
+    device: Device = "auto"
+    """auto (CUDA when present), cpu or cuda."""
+    precision: Precision = "fp32"
+    """fp32, or bf16 autocast (several times faster on CPUs with AMX and on GPUs)."""
+    checkpoint_every: int = 200
+    log_every: int = 10
+    workers: int = 0
+    """DataLoader worker processes preparing batches (0: in the training process)."""
+    val_split: str | None = None
+    """A held-out split of the same dataset for validation (val.csv)."""
+    val_every: int = 200
+    val_examples: int = 16
+    """Held-out examples whose coordinate and SDF (or mask) errors are measured."""
+    val_poses: int = 4
+    """Held-out instances whose pose the whole method estimates at each validation (0: none)."""
+    augment: bool = True
+    """Photometric augmentation (contrast, brightness, colour, sharpness, blur)."""
+    roll_deg: float = 0.0
+    """Camera-roll augmentation: each training image turned about the optical axis (in zoom
+    mode: the zoom axis) by a uniform angle in ± this, the GT pose with it (exact)."""
+    jitter_shift: float = 0.15
+    """Zoom mode: the training zoom's centre is off the GT by up to this many object radii in
+    each image direction (a detector's error)."""
+    jitter_scale: float = 0.10
+    """Zoom mode: the training zoom's distance is off the GT by up to ± this share."""
+    samples: SampleConfig = dataclasses.field(default_factory=SampleConfig)
+    """Full-image query points per training image (the paper's counts by default)."""
+    zoom_samples: ZoomSampleConfig = dataclasses.field(default_factory=ZoomSampleConfig)
+    """Zoom mode's cached query points and their draw per example."""
+
+
+@dataclass(frozen=True)
+class InferenceConfig:
+    """Test-time knobs (the paper's values by default)."""
+
+    step_mm: float = 10.0
+    """Full-image query grid: voxel edge, mm (zoom mode: ZoomConfig.cells)."""
+    levels: int = 0
+    """Coarse-to-fine levels above the query grid (0: dense, the paper), capped per object so
+    that no object falls between coarse samples."""
+    iterations: int = 200
+    """RANSAC hypotheses."""
+    threshold_mm: float = INLIER_THRESHOLD_MM
+    """Kabsch-RANSAC inlier distance τ (NCF), mm."""
+    threshold_px: float = INLIER_THRESHOLD_PX
+    """PnP-RANSAC inlier reprojection error (baselines), pixels of the input image."""
+    confidence: float | None = None
+    """RANSAC early stop at this success probability, e.g. 0.99 (None: all iterations)."""
+    chunk: int = 32_768
+    """Query points per MLP call: bounds memory."""
+    precision: Precision = "fp32"
+    """fp32 or bf16 (autocast on CPU AMX and CUDA)."""
+    seed: int = 0
+    min_inliers: int = 3
+    """Fewer RANSAC inliers than this count as no pose."""
+

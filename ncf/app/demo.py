@@ -9,12 +9,12 @@ continues where an interrupted run stopped.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from ncf.config import SampleConfig
+from ncf.runs import Run
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
 
@@ -59,10 +59,6 @@ class DemoRecipe:
         )
 
 
-def run_name(method: str, obj_id: int) -> str:
-    return f"{method}_obj{obj_id:02d}"
-
-
 def synthesize_split(
     out: Path, split: str, images: int, seed: int, recipe: DemoRecipe, workers: int,
     progress: Callable[[int], None] = lambda done: None,
@@ -74,6 +70,11 @@ def synthesize_split(
     return out
 
 
+def run_name(method: str, obj_id: int) -> str:
+    """The folder name of a demo run trained by :func:`train_models`."""
+    return f"{method}_obj{obj_id:02d}"
+
+
 def train_models(
     data: Path,
     runs: Path,
@@ -83,14 +84,15 @@ def train_models(
     progress: Callable[[str, int, int], None] = lambda name, step, total: None,
 ) -> dict[str, Path]:
     """Trains (or resumes) every (method, object) run of the recipe on ``data``'s train split."""
-    from ncf.training.loop import TrainConfig, train
+    from ncf.config import TrainConfig
+    from ncf.training.loop import train
 
     done = {}
     for method in methods:
         for obj_id in objects:
             name = run_name(method, obj_id)
             cfg = TrainConfig(
-                dataset=str(data), split="train_synth", obj_id=obj_id, out=str(runs / name),
+                dataset=str(data), split="train_synth", obj_ids=(obj_id,), out=str(runs / name),
                 preset=recipe.preset, method=method, steps=recipe.steps,
                 batch_size=recipe.batch_size, lr=recipe.lr, optimizer=recipe.optimizer,
                 precision=recipe.precision, val_split="val_synth", val_every=500,
@@ -102,41 +104,24 @@ def train_models(
     return done
 
 
-def shipped_runs(runs: Path | None = None) -> dict[str, Path]:
-    """The run folders to use: ``runs`` (e.g. freshly trained) or the weights in the package."""
-    folder = runs or WEIGHTS
-    found = {}
-    for method in METHODS:
-        for obj_id in OBJECTS:
-            path = folder / run_name(method, obj_id)
-            if (path / "weights.safetensors").is_file():
-                found[run_name(method, obj_id)] = path
+def find_runs(folder: Path | None = None) -> dict[str, list[Run]]:
+    """method → the runs in ``folder`` (default: the shipped weights), read from each run
+    folder's config (any folder name)."""
+    folder = folder or WEIGHTS
+    found: dict[str, list[Run]] = {}
+    for path in sorted(p for p in folder.iterdir() if (p / "weights.safetensors").is_file()):
+        run = Run.read(path)
+        found.setdefault(run.method, []).append(run)
     return found
 
 
-def trained_steps(run: Path) -> int | None:
-    """The step a run's weights were saved at (their metadata, else the last val.csv row)."""
-    from safetensors import safe_open
-
-    with safe_open(str(run / "weights.safetensors"), "pt") as f:
-        step = (f.metadata() or {}).get("step")
-    if step is not None:
-        return int(step)
-    val = run / "val.csv"
-    if val.is_file():
-        rows = val.read_text(encoding="utf-8").strip().splitlines()[1:]
-        return int(rows[-1].split(",")[0]) if rows else None
-    return None
-
-
-def recipe_of(runs: dict[str, Path]) -> dict:
-    """The training settings of the runs (from their config.json), for the report; ``steps``
-    is the steps the weights actually had (per run, as text)."""
-    any_run = next(iter(runs.values()))
-    train = json.loads((any_run / "config.json").read_text(encoding="utf-8"))["train"]
+def recipe_of(runs: list[Run]) -> dict:
+    """The training settings of the runs, for the report; ``steps`` is the steps the weights
+    actually had (per run, as text)."""
+    train = runs[0].train
     settings = {k: train[k] for k in ("preset", "batch_size", "lr", "optimizer")}
-    settings["roll_deg"] = train.get("roll_deg", 0.0)  # runs from before the option: none
-    steps = sorted({trained_steps(path) or train["steps"] for path in runs.values()})
+    settings["roll_deg"] = train.get("roll_deg", 0.0)
+    steps = sorted({run.trained_steps() or run.train["steps"] for run in runs})
     settings["steps"] = " / ".join(str(s) for s in steps)
     return settings
 
@@ -166,11 +151,11 @@ def run_demo(
         say: receives one line per stage (the CLI prints them).
         progress_factory: (description, total) → a callable(done) for progress bars, or None.
     """
-    from ncf.app.report import write_report
+    from ncf.app.commands import load_estimators
+    from ncf.app.report import DemoMethod, write_report
     from ncf.eval import analysis
     from ncf.eval.evaluate import evaluate, write_evaluation
     from ncf.inference.split import estimate_split
-    from ncf.methods.baseline import load_estimator
 
     out = Path(out)
     data = out / "data"
@@ -188,34 +173,34 @@ def run_demo(
         synthesize_split(data, "val_synth", recipe.val_images, recipe.val_seed, recipe, workers)
         say(f"2. training {len(METHODS) * len(OBJECTS)} models ({recipe.preset} preset, "
             f"{recipe.steps} steps each) in {out / 'runs'}")  # fmt: skip
-        runs = train_models(data, out / "runs", recipe)
+        train_models(data, out / "runs", recipe)
+        runs = find_runs(out / "runs")
     else:
-        runs = shipped_runs(runs_dir)
-        say(f"2. using the {len(runs)} models in {runs_dir or WEIGHTS}")
+        runs = find_runs(runs_dir)
+        count = sum(len(v) for v in runs.values())
+        say(f"2. using the {count} models in {runs_dir or WEIGHTS}")
     if not runs:
         from ncf.errors import DataError
 
-        raise DataError(WEIGHTS, None, "no shipped weights; run `ncf demo --train`")
-    evaluations, results = {}, {}
+        raise DataError(runs_dir or WEIGHTS, None, "no runs found; run `ncf demo --train`")
+    methods: dict[str, DemoMethod] = {}
     for method in METHODS:
-        estimators = {}
-        for obj_id in OBJECTS:
-            if run_name(method, obj_id) in runs:
-                estimators[obj_id] = load_estimator(runs[run_name(method, obj_id)])
-        if not estimators:
+        if method not in runs:
             continue
+        estimators = load_estimators([run.path for run in runs[method]])
         name = METHOD_NAMES[method]
         csv = out / "results" / f"{method.replace('-', '')}_demo-test.csv"
         say(f"3. estimating with {name} ({len(estimators)} objects) → {csv}")
         estimate_split(estimators, data, "test", csv, depth_range=recipe.depth_range,
                        correspondences_dir=out / "correspondences" / method,
                        progress=bar(f"estimate {name}", recipe.test_images))  # fmt: skip
-        results[name] = csv
-        evaluations[name] = evaluate(data, "test", csv)
-        write_evaluation(out / "eval" / method, evaluations[name])
-        ar = evaluations[name].scores.get("bop19_average_recall", float("nan"))
+        evaluation = evaluate(data, "test", csv)
+        write_evaluation(out / "eval" / method, evaluation)
+        methods[name] = DemoMethod(estimators, evaluation, recipe_of(runs[method]))
+        ar = evaluation.scores.get("bop19_average_recall", float("nan"))
         say(f"   {name}: AR {ar:.3f}")
     say("4. occlusion analyses and the report")
+    evaluations = {name: m.evaluation for name, m in methods.items()}
     diameters = {i: m.diameter for i, m in _infos(data).items()}
     mssd = analysis.mssd_by_visibility(evaluations, diameters)
     inliers = {
@@ -223,7 +208,7 @@ def run_demo(
         for m in METHODS
         if (out / "correspondences" / m).is_dir()
     }
-    report = write_report(out, data, runs, evaluations, mssd, inliers, recipe)
+    report = write_report(out, data, methods, mssd, inliers, recipe)
     say(f"done: open {report}")
     return DemoResult(out, report, {k: v.scores for k, v in evaluations.items()})
 

@@ -5,6 +5,7 @@ correspondences, reconstructed mesh from two views). Images are written alongsid
 from __future__ import annotations
 
 import html
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,10 @@ import numpy as np
 from ncf.bop import BopDataset
 from ncf.bop.files import write_text
 from ncf.bop.images import write_rgb
+from ncf.bop.records import TARGET_MIN_VISIB_FRACT
 from ncf.eval import analysis
+from ncf.eval.evaluate import Evaluation
+from ncf.inference.estimate import PoseEstimator
 from ncf.viz.overlay import pose_overlay
 
 SCORE_COLUMNS = (
@@ -114,7 +118,7 @@ def pick_gallery(
         for im_id, gts in (scene.gt or {}).items():
             for gt_id, gt in enumerate(gts):
                 fract = scene.gt_info[im_id][gt_id].visib_fract
-                if gt.obj_id in obj_ids and fract >= 0.1:
+                if gt.obj_id in obj_ids and fract >= TARGET_MIN_VISIB_FRACT:
                     candidates.append((scene_id, im_id, gt_id, fract))
     chosen, used = [], set()
     for target in GALLERY_VISIBILITY[:count]:
@@ -127,45 +131,53 @@ def pick_gallery(
     return chosen
 
 
-def gallery(out: Path, data: Path, runs: dict[str, Path], depth_range: tuple[float, float]) -> str:
-    """Writes the gallery images under out/gallery and returns its HTML."""
-    from ncf.app.demo import METHOD_NAMES, run_name
-    from ncf.methods.baseline import load_estimator
+@dataclass
+class DemoMethod:
+    """One row of the report: the method's estimators (obj_id → estimator), its evaluation and
+    how its models were trained (:func:`ncf.app.demo.recipe_of`)."""
+
+    estimators: dict[int, PoseEstimator]
+    evaluation: Evaluation
+    trained: dict
+
+
+def gallery(out: Path, data: Path, methods: dict[str, DemoMethod],
+            depth_range: tuple[float, float]) -> str:  # fmt: skip
+    """Writes the gallery images under out/gallery and returns its HTML: for each picked
+    instance, the pictures of the first method (the field's surface where it has one) and the
+    pose overlays of the others."""
     from ncf.viz.figures import write_figures
 
     dataset = BopDataset(data)
-    obj_ids = {int(name.split("obj")[1]) for name in runs if name.startswith("ncf_")}
-    estimators: dict[str, object] = {}  # one load per run, not per gallery image
-
-    def estimator_of(name: str):
-        if name not in estimators:
-            estimators[name] = load_estimator(runs[name])
-        return estimators[name]
-
+    names = list(methods)
+    first, others = methods[names[0]], names[1:]
     parts = []
-    for scene_id, im_id, gt_id, fract in pick_gallery(data, obj_ids):
+    for scene_id, im_id, gt_id, fract in pick_gallery(data, set(first.estimators)):
         scene = dataset.scene("test", scene_id)
         gt = scene.gt[im_id][gt_id]
         rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
+        pose_gt = (gt.cam_R_obj, gt.cam_t_obj)
         folder = out / "gallery" / f"{scene_id:06d}_{im_id:06d}_{gt.obj_id:02d}"
         mesh = dataset.load_model(gt.obj_id)
-        estimator = estimator_of(run_name("ncf", gt.obj_id))
-        figures = write_figures(estimator, rgb, K, depth_range, folder, mesh,
-                                (gt.cam_R_obj, gt.cam_t_obj))  # fmt: skip
-        tiles = [("input", "input"), ("overlay", "NCF pose (red) vs GT (green)"),
-                 ("correspondences", "NCF correspondences, coloured by y")]  # fmt: skip
-        tiles += [("mesh_camera", "predicted surface, camera view"),
-                  ("mesh_novel", "predicted surface, turned 60°")]  # fmt: skip
-        for method in ("bl-full", "bl-visib"):
-            name = run_name(method, gt.obj_id)
-            if name not in runs:
+        boxes = _gt_boxes(data, scene_id, im_id, gt.obj_id)
+        figures = write_figures(first.estimators[gt.obj_id], rgb, K, gt.obj_id, folder, mesh,
+                                pose_gt, depth_range, boxes)  # fmt: skip
+        tiles = [("input", "input"), ("overlay", f"{names[0]} pose (red) vs GT (green)"),
+                 ("correspondences", f"{names[0]} correspondences, coloured by y"),
+                 ("mesh_camera", "predicted surface, camera view"),
+                 ("mesh_novel", "predicted surface, turned 60°")]  # fmt: skip
+        for name in others:
+            estimator = methods[name].estimators.get(gt.obj_id)
+            if estimator is None:
                 continue
-            result = estimator_of(name).estimate(rgb, K, depth_range)
+            result = estimator.estimate(rgb, K, gt.obj_id, depth_range=depth_range,
+                                        boxes=boxes)[0]  # fmt: skip
             pose = (result.cam_R_obj, result.cam_t_obj) if result.has_pose else None
-            path = folder / f"overlay_{method}.png"
-            write_rgb(path, pose_overlay(rgb, mesh, K, pose, (gt.cam_R_obj, gt.cam_t_obj)))
-            figures.files[f"overlay_{method}"] = path
-            tiles.append((f"overlay_{method}", f"{METHOD_NAMES[method]} pose vs GT"))
+            key = f"overlay_{_slug(name)}"
+            path = folder / f"{key}.png"
+            write_rgb(path, pose_overlay(rgb, mesh, K, pose, pose_gt))
+            figures.files[key] = path
+            tiles.append((key, f"{name} pose vs GT"))
         caption = (f"scene {scene_id}, image {im_id}: object {gt.obj_id}, "
                    f"{fract:.0%} visible")  # fmt: skip
         parts.append(f'<div class="caption">{html.escape(caption)}</div>')
@@ -181,22 +193,34 @@ def gallery(out: Path, data: Path, runs: dict[str, Path], depth_range: tuple[flo
     return f'<div class="gallery">{"".join(parts)}</div>'
 
 
-def write_report(out: Path, data: Path, runs: dict[str, Path], evaluations: dict, mssd: dict,
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in name.lower())
+
+
+def _gt_boxes(data: Path, scene_id: int, im_id: int, obj_id: int):
+    from ncf.inference.detections import GtDetections
+
+    found = GtDetections(BopDataset(data), "test").detect(scene_id, im_id, None, None)[0]
+    return [d for d in found if d.obj_id == obj_id]
+
+
+def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: dict,
                  inliers: dict, recipe) -> Path:  # fmt: skip
     """Writes out/report.html (+ occlusion.png and the gallery) and returns its path."""
-    from ncf.app.demo import recipe_of
     from ncf.synth.objects import builtin_objects
 
     names = {k: v.name for k, v in builtin_objects().items()}
+    evaluations = {name: m.evaluation for name, m in methods.items()}
     occlusion_plot(out / "occlusion.png", mssd, inliers)
-    trained = recipe_of(runs)
+    trained = next(iter(methods.values())).trained
     roll = f", camera roll ±{trained['roll_deg']:g}°" if trained["roll_deg"] else ""
     settings = (f"{recipe.test_images} test images {recipe.width}×{recipe.height}, built-in "
                 f"objects at {recipe.depth_range[0]:.0f}–{recipe.depth_range[1]:.0f} mm, 60 % of "
                 f"the targets occluded; models: {trained['preset']} preset, {trained['steps']} "
                 f"steps of batch {trained['batch_size']} ({trained['optimizer']}, lr "
                 f"{trained['lr']:g}{roll}) on {recipe.train_images} synthetic images")  # fmt: skip
-    have = ", ".join(sorted(runs))
+    have = "; ".join(f"{name}: objects {', '.join(map(str, sorted(m.estimators)))}"
+                     for name, m in methods.items())  # fmt: skip
     body = f"""
 <h1>NCF demo: 6DoF pose from one RGB image, built-in objects</h1>
 <p class="small">Models used: {html.escape(have)}; objects without a model count as missed.
@@ -213,7 +237,7 @@ machine.</p>
 <img src="occlusion.png" alt="inlier fraction and MSSD recall against the visible fraction"
  style="max-width:100%">
 <h2>Gallery</h2>
-{gallery(out, data, runs, recipe.depth_range)}
+{gallery(out, data, methods, recipe.depth_range)}
 """
     page = (f'<!doctype html><html lang="en"><head><meta charset="utf-8"><title>NCF demo'
             f"</title><style>{_STYLE}</style></head><body>{body}</body></html>\n")  # fmt: skip

@@ -10,7 +10,7 @@ reported as problems.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,16 +19,16 @@ import numpy as np
 from ncf.bop import BopDataset, BopScene, ModelInfo
 from ncf.bop.images import image_size
 from ncf.bop.ply import read_ply
+from ncf.bop.records import VISIBILITY_BINS
 from ncf.errors import DataError
 from ncf.geometry.mesh import diameter
 
 #: Relative tolerance between a model's vertex diameter and models_info's diameter.
 DIAMETER_TOLERANCE = 0.05
-VISIBILITY_BINS = np.linspace(0.0, 1.0, 11)
 
 
 @dataclass
-class SplitSummary:
+class SplitCounts:
     """Counts for one split; ``visib_hist`` has 10 bins of visib_fract over [0, 1]."""
 
     name: str
@@ -50,7 +50,7 @@ class DatasetReport:
     root: Path
     obj_ids: list[int] = field(default_factory=list)
     model_folders: list[str] = field(default_factory=list)
-    splits: list[SplitSummary] = field(default_factory=list)
+    splits: list[SplitCounts] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
 
     @property
@@ -61,14 +61,14 @@ class DatasetReport:
 def check_dataset(
     root: str | Path,
     split: str | None = None,
-    progress: Callable[[Iterable, str], Iterable] = lambda items, _desc: items,
+    progress: Callable[[int, int], None] = lambda done, total: None,
 ) -> DatasetReport:
     """Validates the dataset at ``root`` (all splits, or only ``split``).
 
     Args:
         root: dataset folder.
         split: one split folder name (e.g. ``test``), or None for every split.
-        progress: wraps the iteration over scenes (the CLI passes a progress bar).
+        progress: called with (scenes checked, scenes) after each scene.
 
     Returns:
         A :class:`DatasetReport`; it raises only when ``root`` or ``split`` does not exist.
@@ -84,15 +84,17 @@ def check_dataset(
         report.problems.append(f"{dataset.root}: no split folder with scenes found")
     test_views: set[tuple[int, int]] = set()
     for name in splits:
-        summary = SplitSummary(name)
+        summary = SplitCounts(name)
         sensor = _guard(report, lambda name=name: dataset.sensor_camera(name))
         size = None if sensor is None else (sensor.width, sensor.height)
-        for scene_id in progress(dataset.scene_ids(name), name):
+        scene_ids = dataset.scene_ids(name)
+        for done, scene_id in enumerate(scene_ids, start=1):
             scene = _guard(report, lambda name=name, s=scene_id: dataset.scene(name, s))
             if scene is not None:
                 _check_scene(scene, known, size, summary, report)
                 if name.startswith("test"):
                     test_views |= {(scene.scene_id, im_id) for im_id in scene.im_ids}
+            progress(done, len(scene_ids))
         report.splits.append(summary)
     _check_targets(dataset, report, test_views)
     return report
@@ -135,7 +137,7 @@ def _check_scene(
     scene: BopScene,
     known: set[int],
     size: tuple[int, int] | None,
-    summary: SplitSummary,
+    summary: SplitCounts,
     report: DatasetReport,
 ) -> None:
     summary.scenes += 1
@@ -172,7 +174,7 @@ def _check_view(
     scene: BopScene,
     im_id: int,
     size: tuple[int, int] | None,
-    summary: SplitSummary,
+    summary: SplitCounts,
     report: DatasetReport,
 ) -> tuple[int, int] | None:
     """Checks the image files of one view; returns the expected size for the next views."""
@@ -227,3 +229,31 @@ def _check_targets(
                 report.problems.append(
                     f"{dataset.root / name}: [{i}].obj_id: {t.obj_id} is not in models_info"
                 )
+
+
+def format_report(report: DatasetReport) -> str:
+    """The human-readable summary of a :class:`ncf.bop.check.DatasetReport`."""
+    ids = ", ".join(str(i) for i in report.obj_ids) or "none"
+    folders = ", ".join(report.model_folders) or "-"
+    lines = [
+        f"dataset   {report.root}",
+        f"models    {len(report.obj_ids)} objects ({ids}) in {folders}",
+    ]
+    for s in report.splits:
+        lines.append(
+            f"split     {s.name}: {s.scenes} scenes, {s.images} images, {s.instances} instances"
+        )
+        lines.append(
+            f"          depth for {s.images_with_depth}/{s.images} images; masks for "
+            f"{s.instances_with_mask}/{s.instances} (visible: {s.instances_with_mask_visib}); "
+            f"scenes without scene_gt: {s.scenes_without_gt}, without scene_gt_info: "
+            f"{s.scenes_without_gt_info}"
+        )
+        if s.visib_hist.sum():
+            peak = max(int(s.visib_hist.max()), 1)
+            lines.append("          visib_fract histogram:")
+            for i, count in enumerate(s.visib_hist):
+                bar = "#" * round(30 * count / peak)
+                lines.append(f"            {i / 10:.1f}-{(i + 1) / 10:.1f} {count:7d} {bar}")
+    lines.append("status    " + ("ok" if report.ok else f"{len(report.problems)} problem(s)"))
+    return "\n".join(lines)

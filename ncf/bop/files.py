@@ -22,11 +22,14 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yields a temporary path beside ``path``; renames it onto ``path`` if the block succeeds.
 
     The temporary name keeps the target's suffix, so writers that pick a format from the file
-    extension (images) work unchanged.
+    extension (images) work unchanged. The file gets the mode a plain ``open`` would give it
+    (0666 less the umask, e.g. 0644): mkstemp's private 0600 would make datasets and results
+    unreadable to collaborators and servers.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.fchmod(fd, 0o666 & ~_umask())
     os.close(fd)
     try:
         yield Path(tmp)
@@ -34,6 +37,12 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_text(path: str | Path, text: str) -> None:

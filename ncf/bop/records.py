@@ -3,7 +3,7 @@
 This is the only module that speaks BOP's ``cam_R_m2c`` / ``cam_t_m2c`` (and ``cam_R_w2c``);
 everything it returns uses ``cam_R_obj`` / ``cam_t_obj`` (x_cam = cam_R_obj · x_obj + cam_t_obj,
 mm). Readers raise :class:`ncf.errors.DataError` naming the file and the field (e.g.
-``"3"[1].cam_R_m2c``). File formats: BOP_EVAL.md §2 and bop_toolkit's docs/bop_datasets_format.md.
+``"3"[1].cam_R_m2c``). File formats: docs/evaluation.md §2.
 """
 
 from __future__ import annotations
@@ -18,6 +18,18 @@ import numpy as np
 from ncf.bop.files import load_json, save_json
 from ncf.errors import DataError
 from ncf.geometry.transforms import rotation_error
+
+#: BOP'19 test targets are the instances at least this visible (visib_fract), as bop_toolkit's
+#: enumerate_test_targets; training takes the same instances.
+TARGET_MIN_VISIB_FRACT = 0.1
+
+#: δ of the BOP visibility test (mm): a surface point is visible when it lies at most this far
+#: behind the measured depth — calc_gt_info's default and VSD's δ on all but ITODD.
+VISIBILITY_DELTA_MM = 15.0
+
+#: Ten bins of the visible fraction: the per-visibility tables of ``ncf evaluate`` and the
+#: histogram of ``ncf check-dataset``.
+VISIBILITY_BINS = np.linspace(0.0, 1.0, 11)
 
 #: Largest max|RᵀR − I| accepted for a rotation read from a file. Real GT is not exactly
 #: orthonormal: the LM-O test GT reaches 0.0094.

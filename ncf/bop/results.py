@@ -1,4 +1,4 @@
-"""BOP'19 results CSV: ``scene_id,im_id,obj_id,score,R,t,time`` (BOP_EVAL.md §2).
+"""BOP'19 results CSV: ``scene_id,im_id,obj_id,score,R,t,time`` (docs/evaluation.md §2).
 
 R is 9 space-separated floats, row-major cam_R_obj; t is 3 floats in mm; time is the wall time
 in seconds for the whole image, the same on every row of that image (−1 = unknown).

@@ -1,4 +1,4 @@
-"""Training query points and their ground truth (paper §4.4, DESIGN.md §2).
+"""Training query points and their ground truth (paper §4.4, docs/design.md).
 
 Per image and GT instance, in the camera frame: near-surface points (surface samples plus
 Gaussian noise), points in the bounding sphere and in the camera frustum; of these, a fixed

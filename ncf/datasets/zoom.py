@@ -1,13 +1,12 @@
-"""Training examples of object-centric (zoomed) NCF, with each instance's query points cached.
+"""Training examples of object-centric (zoom mode) NCF and baselines, several objects at once.
 
-Each example is one visible GT instance of one of the dataset's objects. Its image is warped into
-a zoom onto the object (:mod:`ncf.geometry.zoom`) whose centre and distance are the GT ones
-perturbed as a detector errs (dynamic zoom-in: a lateral shift and a relative depth error), turned
-about the zoom axis by a random roll. Query points and their targets (object coordinates, ray
-SDF) are computed once per instance in the real camera frame and cached: a zoom only turns the
-camera about its centre, so the cached points map into any zoom by a rotation and their ray SDFs
-stay exact. A step then costs an image warp and a point rotation per example instead of ray
-casting.
+Each example is one visible GT instance. Its image is warped into a zoom onto the object
+(:mod:`ncf.geometry.zoom`) whose centre and distance are the GT ones perturbed as a detector errs
+(dynamic zoom-in: a lateral shift and a relative distance error), turned about the zoom axis by a
+random roll. NCF's query points and their targets (object coordinates, ray SDF) are computed
+once per instance in the real camera frame and cached: a zoom only turns the camera about its
+centre, so the cached points map into any zoom by a rotation and their ray SDFs stay exact. A
+step then costs an image warp and a point rotation per example instead of ray casting.
 """
 
 from __future__ import annotations
@@ -19,59 +18,30 @@ import cv2
 import numpy as np
 import torch
 
-from ncf.bop import BopDataset, GroundTruth, images
+from ncf.bop import GroundTruth
+from ncf.config import ZoomConfig, ZoomSampleConfig
 from ncf.datasets.augment import augment
-from ncf.datasets.instances import Example, _visible_examples
+from ncf.datasets.examples import InstanceSet, TrainingObject
+from ncf.datasets.full_image import stack_items
+from ncf.datasets.pixels import MaskKind, PixelBatch, read_instance_mask, sample_pixels
 from ncf.datasets.queries import PosedModel, surface_points
-from ncf.errors import DataError
-from ncf.geometry.mesh import Mesh
+from ncf.geometry.camera import unproject
+from ncf.geometry.mesh import bounding_sphere
 from ncf.geometry.zoom import Zoom, zoom_on_point
+from ncf.models.hourglass import image_tensor
+from ncf.render.raycast import raycast
 
 
 @dataclass(frozen=True)
-class ZoomSampleConfig:
-    """Cached query points per instance and what a step draws from them; lengths in radii."""
-
-    near_surface: int = 6_000
-    surface_sigma_mm: float = 2.5
-    in_sphere: int = 1_000
-    in_ball: int = 2_000
-    ball_radius: float = 3.0
-    """Uniform in a ball of this many radii around the centre: covers the zoom's query box."""
-    inside: int = 2_000
-    outside: int = 2_000
-    """Cached per instance: this many candidates inside and outside the model."""
-    per_view: int = 1_024
-    """Query points per training example, drawn from the cached ones that fall in the zoom."""
-
-
-@dataclass(frozen=True)
-class Jitter:
+class ZoomJitter:
     """How far a training zoom's centre and distance are from the GT (uniform)."""
 
     shift: float = 0.15
-    """Lateral centre error, up to this many radii in each of x and y."""
+    """Lateral centre error, up to this many object radii in each image direction."""
     scale: float = 0.10
-    """Relative distance error, up to ±this share."""
+    """Relative distance error, up to ± this share."""
     roll_deg: float = 180.0
     """Turn about the zoom axis, up to ± this many degrees."""
-
-
-@dataclass(frozen=True)
-class ZoomObject:
-    """What the zoom data needs of one object: mesh, bbox centre (3,) and bounding radius, mm."""
-
-    obj_id: int
-    mesh: Mesh
-    centre: np.ndarray
-    radius: float
-
-    @classmethod
-    def of(cls, obj_id: int, mesh: Mesh) -> ZoomObject:
-        lo, hi = mesh.vertices.min(0), mesh.vertices.max(0)
-        centre = (lo + hi) / 2.0
-        radius = float(np.linalg.norm(mesh.vertices - centre, axis=1).max())
-        return cls(obj_id, mesh, centre, radius)
 
 
 @dataclass
@@ -84,22 +54,25 @@ class CachedSamples:
     sdf: np.ndarray
 
 
-def cache_samples(obj: ZoomObject, gt: GroundTruth, cfg: ZoomSampleConfig,
+def cache_samples(obj: TrainingObject, gt: GroundTruth, cfg: ZoomSampleConfig,
                   rng: np.random.Generator) -> CachedSamples:  # fmt: skip
-    """Query points around one posed instance (near the surface, in the bounding sphere, in a
-    larger ball), balanced between inside and outside, with their targets."""
+    """Query points around one posed instance — near the surface, in the bounding sphere, in a
+    larger ball — balanced between inside and outside, with their targets (as the paper's
+    training samples, in an object-sized region)."""
     posed = PosedModel(obj.mesh, gt.cam_R_obj, gt.cam_t_obj)
-    centre = gt.cam_R_obj @ obj.centre + gt.cam_t_obj
+    centre_obj, radius = bounding_sphere(obj.mesh.vertices)
+    centre = gt.cam_R_obj @ centre_obj + gt.cam_t_obj
     near = surface_points(posed.vertices, obj.mesh.faces, cfg.near_surface, rng)
-    near += rng.normal(0.0, cfg.surface_sigma_mm, near.shape)
+    near += rng.normal(0.0, cfg.surface_sigma, near.shape)
 
-    def ball(n: int, radius: float) -> np.ndarray:
+    def ball(n: int, r: float) -> np.ndarray:
         d = rng.normal(size=(n, 3))
         d /= np.linalg.norm(d, axis=1, keepdims=True)
-        return centre + d * radius * rng.random((n, 1)) ** (1 / 3)
+        return centre + d * r * rng.random((n, 1)) ** (1 / 3)
 
-    candidates = np.concatenate([near, ball(cfg.in_sphere, obj.radius),
-                                 ball(cfg.in_ball, cfg.ball_radius * obj.radius)])  # fmt: skip
+    candidates = np.concatenate(
+        [near, ball(cfg.in_sphere, radius), ball(cfg.in_ball, cfg.ball_radius * radius)]
+    )
     inside = posed.inside(candidates)
     inside_idx, outside_idx = np.flatnonzero(inside), np.flatnonzero(~inside)
     keep = np.concatenate([
@@ -110,14 +83,27 @@ def cache_samples(obj: ZoomObject, gt: GroundTruth, cfg: ZoomSampleConfig,
     pts = candidates[keep]
     sdf = posed.sdf_ray(pts, inside[keep])
     coords = (pts - gt.cam_t_obj) @ gt.cam_R_obj
-    sdf = np.where(np.isfinite(sdf), sdf, 1e4)
+    sdf = np.where(np.isfinite(sdf), sdf, 1e4)  # a ray that misses the model: far outside
     return CachedSamples(pts.astype(np.float32), coords.astype(np.float32), sdf.astype(np.float32))
 
 
+def zoom_inputs(zoom: Zoom, pts_zoom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The field's inputs for zoom-frame points (N, 3) mm: zoom pixels uv (N, 2) and depth
+    offsets (N,) in object radii."""
+    z = pts_zoom[:, 2:3]
+    uv = pts_zoom[:, :2] / np.where(np.abs(z) > 1e-9, z, 1e-9) * zoom.K[0, 0] + zoom.size / 2.0
+    return uv, zoom.depth_offset(pts_zoom[:, 2])
+
+
+def zoom_scale(zoom: Zoom) -> float:
+    """log(distance / radius): the zoom's scale, an input of the zoomed field."""
+    return float(np.log(zoom.distance / zoom.radius))
+
+
 @dataclass
-class ZoomBatch:
+class ZoomFieldBatch:
     """image (B, 3, S, S) in [-1, 1]; uv (B, N, 2) zoom pixels; depth (B, N) zoom-frame depth
-    offset in radii; scale (B,) log(distance / radius); coords_mm (B, N, 3) GT object
+    offsets in object radii; scale (B,) log(distance / radius); coords_mm (B, N, 3) GT object
     coordinates; sdf (B, N) mm; obj (B,) object index; index (B,) example index."""
 
     image: torch.Tensor
@@ -129,74 +115,41 @@ class ZoomBatch:
     obj: torch.Tensor
     index: torch.Tensor
 
-    def to(self, device) -> ZoomBatch:
-        return ZoomBatch(*(getattr(self, f).to(device) for f in self.__dataclass_fields__))
+    def to(self, device) -> ZoomFieldBatch:
+        return ZoomFieldBatch(*(getattr(self, f).to(device) for f in self.__dataclass_fields__))
 
 
-def collate_zoom(items: list[dict]) -> ZoomBatch:
-    def stack(key: str) -> torch.Tensor:
-        return torch.stack([torch.as_tensor(i[key]) for i in items])
-
-    return ZoomBatch(stack("image"), stack("uv"), stack("depth"), stack("scale"),
-                     stack("coords_mm"), stack("sdf"), stack("obj"), stack("index"))  # fmt: skip
+def collate_zoom_fields(items: list[dict]) -> ZoomFieldBatch:
+    return stack_items(items, ZoomFieldBatch)
 
 
-class ZoomInstances(torch.utils.data.Dataset):
-    """Visible instances of ``obj_ids`` in ``split`` as zoomed training examples (see the module
-    docstring); item (epoch, i) is a function of (seed, epoch, i)."""
+class ZoomViews(InstanceSet):
+    """Instances of ``obj_ids`` seen through jittered zooms (see the module docstring)."""
 
-    def __init__(
-        self,
-        root: str | Path,
-        split: str,
-        obj_ids: tuple[int, ...],
-        size: int = 64,
-        fill: float = 0.8,
-        samples: ZoomSampleConfig = ZoomSampleConfig(),
-        jitter: Jitter = Jitter(),
-        augment_images: bool = True,
-        seed: int = 0,
-        progress=lambda done, total: None,
-    ) -> None:
-        self.dataset = BopDataset(root)
-        self.objects = [ZoomObject.of(i, self.dataset.load_model(i)) for i in obj_ids]
-        self.obj_index = {o.obj_id: k for k, o in enumerate(self.objects)}
-        self.size, self.fill, self.samples, self.jitter = size, fill, samples, jitter
-        self.augment_images, self.seed, self.epoch = augment_images, seed, 0
-        self.examples: list[Example] = [
-            example
-            for scene_id in self.dataset.scene_ids(split)
-            for obj_id in obj_ids
-            for example in _visible_examples(self.dataset.scene(split, scene_id), obj_id)
-        ]
-        if not self.examples:
-            why = f"no visible instance of obj_ids {list(obj_ids)} in split {split!r}"
-            raise DataError(self.dataset.split_path(split), None, why)
+    def __init__(self, root: str | Path, split: str, obj_ids: tuple[int, ...],
+                 zoom: ZoomConfig, samples: ZoomSampleConfig | None = None,
+                 jitter: ZoomJitter | None = None, augment_images: bool = True,
+                 seed: int = 0) -> None:  # fmt: skip
+        super().__init__(root, split, obj_ids, augment_images, seed)
+        self.zoom_cfg = zoom
+        self.samples, self.jitter = samples or ZoomSampleConfig(), jitter or ZoomJitter()
+        self._spheres = [bounding_sphere(o.mesh.vertices) for o in self.objects]
         self._images: dict[Path, np.ndarray] = {}
-        self.cache: list[CachedSamples] = []
-        for i, example in enumerate(self.examples):
-            obj = self.objects[self.obj_index[example.gt.obj_id]]
-            rng = np.random.default_rng([seed, 1 << 21, i])
-            self.cache.append(cache_samples(obj, example.gt, samples, rng))
-            progress(i + 1, len(self.examples))
-
-    def __len__(self) -> int:
-        return len(self.examples)
 
     def source_rgb(self, index: int) -> np.ndarray:
+        """The stored image, decoded once and kept (a zoom reads a few thousand pixels of it;
+        decoding the JPEG would cost more than the rest of the example)."""
         path = self.examples[index].rgb
-        if path is None:
-            example = self.examples[index]
-            raise DataError(example.scene_path / "rgb", None, f"image {example.im_id} not found")
         if path not in self._images:
-            self._images[path] = images.read_rgb(path)
+            self._images[path] = super().source_rgb(index)
         return self._images[path]
 
-    def gt_zoom(self, index: int, rng: np.random.Generator | None = None) -> Zoom:
+    def zoom(self, index: int, rng: np.random.Generator | None = None) -> Zoom:
         """The zoom of example ``index``: on the GT centre, or perturbed by ``rng``."""
         example = self.examples[index]
-        obj = self.objects[self.obj_index[example.gt.obj_id]]
-        centre = example.gt.cam_R_obj @ obj.centre + example.gt.cam_t_obj
+        k = self.obj_index[example.gt.obj_id]
+        centre_obj, radius = self._spheres[k]
+        centre = example.gt.cam_R_obj @ centre_obj + example.gt.cam_t_obj
         roll = 0.0
         if rng is not None:
             j = self.jitter
@@ -204,37 +157,95 @@ class ZoomInstances(torch.utils.data.Dataset):
             side = np.cross(direction, [0.0, 1.0, 0.0])
             side /= np.linalg.norm(side)
             up = np.cross(direction, side)
-            offset = rng.uniform(-j.shift, j.shift, 2) * obj.radius
-            centre = (centre + offset[0] * side + offset[1] * up) * (
-                1.0 + rng.uniform(-j.scale, j.scale)
-            )
+            offset = rng.uniform(-j.shift, j.shift, 2) * radius
+            scale = 1.0 + rng.uniform(-j.scale, j.scale)
+            centre = (centre + offset[0] * side + offset[1] * up) * scale
             roll = np.deg2rad(rng.uniform(-j.roll_deg, j.roll_deg))
-        return zoom_on_point(example.K, centre, obj.radius, self.size, self.fill, roll)
+        cfg = self.zoom_cfg
+        return zoom_on_point(example.K, centre, radius, cfg.size, cfg.fill, roll)
 
-    def __getitem__(self, key: int | tuple[int, int]) -> dict:
-        epoch, index = key if isinstance(key, tuple) else (self.epoch, key)
-        example = self.examples[index]
-        rng = np.random.default_rng([self.seed, epoch, index])
-        zoom = self.gt_zoom(index, rng if self.augment_images else None)
-        rgb = cv2.warpPerspective(self.source_rgb(index), zoom.homography(example.K),
-                                  (self.size, self.size), flags=cv2.INTER_LINEAR)  # fmt: skip
+    def zoomed(self, key: int | tuple[int, int]):
+        """(index, rng, zoom, zoomed rgb (S, S, 3) uint8) of item ``key``."""
+        epoch, index = self.key(key)
+        rng = self.rng(epoch, index)
+        zoom = self.zoom(index, rng if self.augment_images else None)
+        size = self.zoom_cfg.size
+        rgb = cv2.warpPerspective(self.source_rgb(index), zoom.homography(self.examples[index].K),
+                                  (size, size), flags=cv2.INTER_LINEAR)  # fmt: skip
         if self.augment_images:
             rgb = augment(rgb, rng)
+        return index, rng, zoom, rgb
+
+
+class ZoomFieldExamples(ZoomViews):
+    """Zoom-mode NCF examples (keys of :class:`ZoomFieldBatch`); samples cached at build."""
+
+    def __init__(self, *args, progress=lambda done, total: None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.cache: list[CachedSamples] = []
+        for i, example in enumerate(self.examples):
+            rng = np.random.default_rng([self.seed, 1 << 21, i])
+            self.cache.append(cache_samples(self.object_of(i), example.gt, self.samples, rng))
+            progress(i + 1, len(self.examples))
+
+    def __getitem__(self, key: int | tuple[int, int]) -> dict:
+        index, rng, zoom, rgb = self.zoomed(key)
         cached = self.cache[index]
         pts = zoom.to_zoom(cached.pts_cam.astype(np.float64))
-        uv = pts[:, :2] / pts[:, 2:] * zoom.K[0, 0] + zoom.size / 2.0
-        seen = np.flatnonzero((uv >= 0).all(1) & (uv < self.size).all(1) & (pts[:, 2] > 0))
+        uv, depth = zoom_inputs(zoom, pts)
+        size = self.zoom_cfg.size
+        seen = np.flatnonzero((uv >= 0).all(1) & (uv < size).all(1) & (pts[:, 2] > 0))
         if len(seen) == 0:
             seen = np.arange(len(pts))
-        pick = rng.choice(seen, self.samples.per_view, replace=len(seen) < self.samples.per_view)
-        image = rgb.astype(np.float32).transpose(2, 0, 1) / 127.5 - 1.0
+        n = self.samples.per_view
+        pick = rng.choice(seen, n, replace=len(seen) < n)
         return {
-            "image": np.ascontiguousarray(image),
+            "image": image_tensor(rgb),
             "uv": uv[pick].astype(np.float32),
-            "depth": zoom.depth_offset(pts[pick, 2]).astype(np.float32),
-            "scale": np.float32(np.log(zoom.distance / zoom.radius)),
+            "depth": depth[pick].astype(np.float32),
+            "scale": np.float32(zoom_scale(zoom)),
             "coords_mm": cached.coords_obj[pick],
             "sdf": cached.sdf[pick],
+            "obj": self.obj_index[self.examples[index].gt.obj_id],
+            "index": index,
+        }
+
+
+class ZoomPixelExamples(ZoomViews):
+    """Zoom-mode baseline examples (keys of :class:`ncf.datasets.pixels.PixelBatch`): zoom
+    pixels, the mask warped into the zoom, coordinates by ray casting the object alone through
+    the zoom's pixel centres."""
+
+    def __init__(self, *args, mask: MaskKind = "full", **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.mask = mask
+
+    def __getitem__(self, key: int | tuple[int, int]) -> dict:
+        index, rng, zoom, rgb = self.zoomed(key)
+        example = self.examples[index]
+        size = self.zoom_cfg.size
+        mask = read_instance_mask(example, self.mask).astype(np.uint8)
+        mask_zoom = cv2.warpPerspective(mask, zoom.homography(example.K), (size, size),
+                                        flags=cv2.INTER_NEAREST) > 0  # fmt: skip
+        R, t = zoom.pose_to_zoom(example.gt.cam_R_obj, example.gt.cam_t_obj)
+        hits = raycast([self.object_of(index).mesh], [(R, t)], zoom.K, size, size)
+        mask_zoom &= hits.depth > 0
+        uv, inside = sample_pixels(mask_zoom, self.samples.mask_pixels,
+                                   self.samples.other_pixels, rng)  # fmt: skip
+        cols, rows = uv[:, 0].astype(int), uv[:, 1].astype(int)
+        depth = hits.depth[rows, cols].astype(np.float64)
+        pts = unproject(uv, np.where(depth > 0, depth, 1.0), zoom.K)
+        coords = (pts - t) @ R
+        coords[~inside] = 0.0
+        return {
+            "image": image_tensor(rgb),
+            "uv": uv.astype(np.float32),
+            "coords_mm": coords.astype(np.float32),
+            "mask": inside.astype(np.float32),
             "obj": self.obj_index[example.gt.obj_id],
             "index": index,
         }
+
+
+__all__ = ["PixelBatch", "ZoomFieldBatch", "ZoomFieldExamples", "ZoomJitter",
+           "ZoomPixelExamples", "collate_zoom_fields"]  # fmt: skip

@@ -15,52 +15,18 @@ from pathlib import Path
 
 import numpy as np
 import open3d as o3d
-from safetensors.numpy import load_file, save_file
 
 from ncf.bop import BopDataset
 from ncf.bop.files import atomic_path
+from ncf.bop.records import TARGET_MIN_VISIB_FRACT, VISIBILITY_DELTA_MM
+from ncf.config import INLIER_THRESHOLD_MM, INLIER_THRESHOLD_PX
 from ncf.errors import DataError
 from ncf.eval.evaluate import Evaluation
+from ncf.eval.params import VISIBILITY_EDGES
 from ncf.geometry.symmetry import symmetry_transforms
+from ncf.inference.correspondence_files import load_correspondences
 
-#: Five bins of the visible fraction, as in the paper's Fig. 3.
-VISIBILITY_EDGES = np.linspace(0.0, 1.0, 6)
-INLIER_THRESHOLD = 20.0  # mm, the RANSAC τ
-INLIER_THRESHOLD_PX = 4.0  # px, the PnP-RANSAC τ_2D (baselines)
-SURFACE_DISTANCE = 5.0  # mm: a query point "at the surface" (the SDF clamp δ)
-VISIBLE_TOLERANCE = 15.0  # mm: in front of the measured depth (the BOP visibility δ)
-
-
-def correspondence_path(folder: str | Path, scene_id: int, im_id: int, obj_id: int) -> Path:
-    return Path(folder) / f"{scene_id:06d}_{im_id:06d}_{obj_id:06d}.safetensors"
-
-
-def save_correspondences(path: str | Path, points: np.ndarray, pts_obj: np.ndarray) -> None:
-    """Writes correspondences atomically: ``points`` (N, 3) query points x, mm (NCF: 3D-3D), or
-    (N, 2) input-image pixel coordinates (the baselines: 2D-3D), and (N, 3) predicted object
-    coordinates y, mm."""
-    points = np.asarray(points, np.float32)
-    name = "pts_cam" if points.ndim == 2 and points.shape[1] == 3 else "uv"
-    with atomic_path(path) as tmp:
-        save_file({name: points, "pts_obj": np.asarray(pts_obj, np.float32)}, str(tmp))
-
-
-def load_correspondences(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(points, pts_obj (N, 3)) float64; points is (N, 3) x in mm or (N, 2) pixels (see
-    :func:`save_correspondences`). safetensors holds no code to run."""
-    try:
-        tensors = load_file(str(path))
-        obj = tensors["pts_obj"]
-        points = tensors["pts_cam"] if "pts_cam" in tensors else tensors["uv"]
-    except Exception as err:  # safetensors raises its own error types for corrupt files
-        raise DataError(path, None, f"not a correspondence file: {err}") from None
-    width = 3 if "pts_cam" in tensors else 2
-    if points.ndim != 2 or points.shape[1] != width or obj.shape != (len(points), 3):
-        name = "pts_cam" if width == 3 else "uv"
-        raise DataError(
-            path, name, f"shapes {points.shape} and {obj.shape}, need (N, {width}) and (N, 3)"
-        )
-    return points.astype(np.float64), obj.astype(np.float64)
+SURFACE_DISTANCE = 5.0  # mm: a query point "at the surface" (the SDF clamp δ of LossConfig)
 
 
 def _bin_of(fract: float) -> int:
@@ -132,7 +98,7 @@ def inlier_fractions(dataset_root: str | Path, split: str, folder: str | Path) -
             at_surface, visible = _pixels_on_masks(scene, im_id, gt_id, x)
         else:
             residual = np.linalg.norm(moved - x, axis=-1).min(axis=0)
-            inlier = residual < INLIER_THRESHOLD
+            inlier = residual < INLIER_THRESHOLD_MM
             if obj_id not in meshes:
                 meshes[obj_id] = ds.load_model(obj_id)
             at_surface, visible = _surface_and_visibility(
@@ -194,7 +160,7 @@ def _surface_and_visibility(mesh, scene, im_id, gt_id, gt, x):
     visible = np.zeros(len(x), bool)
     values = reference[px[inside, 1], px[inside, 0]]
     if depth is not None:
-        visible[inside] = (values == 0) | (x[inside, 2] <= values + VISIBLE_TOLERANCE)
+        visible[inside] = (values == 0) | (x[inside, 2] <= values + VISIBILITY_DELTA_MM)
     else:
         visible[inside] = values
     return at_surface, visible
@@ -214,7 +180,7 @@ def mssd_by_visibility(evaluations: dict[str, Evaluation], diameters: dict[int, 
                 if key not in best or e < best[key][0]:
                     best[key] = (e, r.gt_visib_fracts[gt_id])
         for e, fract in best.values():
-            if fract >= 0.1:  # the BOP'19 targets: at least 10 % visible
+            if fract >= TARGET_MIN_VISIB_FRACT:
                 per_bin[_bin_of(fract)].append(e)
         out[method] = [float(np.mean(b)) if b else None for b in per_bin]
     return out

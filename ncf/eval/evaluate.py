@@ -18,7 +18,7 @@ import numpy as np
 
 from ncf.bop import BopDataset, load_targets
 from ncf.bop.files import save_json, write_text
-from ncf.bop.records import ROTATION_TOLERANCE
+from ncf.bop.records import ROTATION_TOLERANCE, VISIBILITY_BINS
 from ncf.bop.results import Estimate, read_results
 from ncf.errors import DataError
 from ncf.eval.params import DATASETS, VSD_DELTA_DEFAULT, VSD_TAUS, parse_result_filename
@@ -27,7 +27,6 @@ from ncf.eval.scoring import GTInstance, Scores, average_time, score, valid_gts
 from ncf.geometry.transforms import rotation_error
 
 BOP19_ERRORS = ("vsd", "mssd", "mspd")
-VISIBILITY_BINS = np.linspace(0.0, 1.0, 11)
 
 
 @dataclass
@@ -53,7 +52,7 @@ def evaluate(
     dataset_name: str | None = None,
     progress: Callable[[int, int], None] = lambda done, total: None,
 ) -> Evaluation:
-    """Evaluates ``results_path`` on ``split`` of the dataset (BOP_EVAL.md §5–7).
+    """Evaluates ``results_path`` on ``split`` of the dataset (docs/evaluation.md §5–7).
 
     Args:
         dataset_name: a BOP dataset name (lm, lmo, ycbv, ...) for the nominal image size and VSD δ;
@@ -240,3 +239,26 @@ def write_evaluation(out: str | Path, ev: Evaluation) -> None:
                 by_scene.setdefault(r.scene_id, []).append(entry)
             for scene_id, entries in by_scene.items():
                 save_json(out / folder / f"errors_{scene_id:06d}.json", entries)
+
+
+def evaluate_to_folder(
+    dataset_root: str | Path,
+    results_path: str | Path,
+    out: str | Path,
+    split: str | None = None,
+    targets_path: str | Path | None = None,
+    errors: str = ",".join(BOP19_ERRORS),
+    dataset_name: str | None = None,
+    progress: Callable[[int, int], None] = lambda done, total: None,
+) -> tuple[Evaluation, Path]:
+    """``ncf evaluate``: checks the error types, evaluates and writes the evaluation into
+    ``out``; returns it and the folder written."""
+    kinds = [e.strip() for e in errors.split(",") if e.strip()]
+    unknown = [e for e in kinds if e not in BOP19_ERRORS]
+    if unknown:
+        why = f"BOP'19 scores need vsd, mssd or mspd; got {', '.join(unknown)}"
+        raise DataError("--errors", None, why)
+    ev = evaluate(dataset_root, split or "test", results_path, targets_path, kinds,
+                  dataset_name, progress)  # fmt: skip
+    write_evaluation(out, ev)
+    return ev, Path(out)

@@ -1,4 +1,4 @@
-"""Pose errors exactly as bop_toolkit's pose_error.py (BOP_EVAL.md §4), vectorised.
+"""Pose errors exactly as bop_toolkit's pose_error.py (docs/evaluation.md §4), vectorised.
 
 All poses are (R (3, 3), t (3,) mm), model → camera. ``pts`` are the ``models_eval`` vertices
 (M, 3) in mm; ``syms`` are :func:`ncf.geometry.symmetry_transforms` outputs (R_S (S, 3, 3),

@@ -1,4 +1,5 @@
-"""Per-dataset evaluation parameters of bop_toolkit's dataset_params (BOP_EVAL.md §9)."""
+"""Per-dataset evaluation parameters of bop_toolkit's dataset_params (docs/evaluation.md §9),
+the BOP'19 thresholds, and the visible-fraction bins of our tables and plots."""
 
 from __future__ import annotations
 
@@ -6,14 +7,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-VSD_DELTA_DEFAULT = 15.0  # mm; ITODD uses 5
+from ncf.bop.records import VISIBILITY_DELTA_MM
+
+VSD_DELTA_DEFAULT = VISIBILITY_DELTA_MM  # ITODD uses 5 mm
 MAX_SYM_DISC_STEP = 0.01
 
-# The BOP'19 thresholds (BOP_EVAL.md §4, §7), built as the toolkit builds them (np.arange), so
-# that 0.15 is 0.15000000000000002 here as there.
+# The BOP'19 thresholds (docs/evaluation.md §4, §7), built as the toolkit builds them
+# (np.arange), so that 0.15 is 0.15000000000000002 here as there.
 VSD_TAUS = [float(v) for v in np.arange(0.05, 0.51, 0.05)]  # fractions of the diameter
 CORRECT_THRESHOLDS = [float(v) for v in np.arange(0.05, 0.51, 0.05)]  # VSD and MSSD / d
 MSPD_THRESHOLDS = [float(v) for v in np.arange(5, 51, 5)]  # px at a 640-px-wide image
+
+#: Five bins, as the paper's Fig. 3: the occlusion analyses.
+VISIBILITY_EDGES = np.linspace(0.0, 1.0, 6)
 
 
 @dataclass(frozen=True)
@@ -29,18 +35,18 @@ class DatasetParams:
 
 
 DATASETS: dict[str, DatasetParams] = {
-    "lm": DatasetParams(640, 480, 15.0, (3, 7, 10, 11)),
-    "lmo": DatasetParams(640, 480, 15.0, (10, 11)),
-    "tless": DatasetParams(720, 540, 15.0, tuple(range(1, 31))),
-    "tudl": DatasetParams(640, 480, 15.0),
-    "tyol": DatasetParams(640, 480, 15.0),
-    "ruapc": DatasetParams(640, 480, 15.0),
-    "icmi": DatasetParams(640, 480, 15.0),
-    "icbin": DatasetParams(640, 480, 15.0, (1,)),
+    "lm": DatasetParams(640, 480, VSD_DELTA_DEFAULT, (3, 7, 10, 11)),
+    "lmo": DatasetParams(640, 480, VSD_DELTA_DEFAULT, (10, 11)),
+    "tless": DatasetParams(720, 540, VSD_DELTA_DEFAULT, tuple(range(1, 31))),
+    "tudl": DatasetParams(640, 480, VSD_DELTA_DEFAULT),
+    "tyol": DatasetParams(640, 480, VSD_DELTA_DEFAULT),
+    "ruapc": DatasetParams(640, 480, VSD_DELTA_DEFAULT),
+    "icmi": DatasetParams(640, 480, VSD_DELTA_DEFAULT),
+    "icbin": DatasetParams(640, 480, VSD_DELTA_DEFAULT, (1,)),
     "itodd": DatasetParams(1280, 960, 5.0),
-    "hb": DatasetParams(640, 480, 15.0, (6, 10, 11, 12, 13, 14, 18, 24, 29)),
-    "ycbv": DatasetParams(640, 480, 15.0, (1, 13, 14, 16, 18, 19, 20, 21)),
-    "hope": DatasetParams(1920, 1080, 15.0),
+    "hb": DatasetParams(640, 480, VSD_DELTA_DEFAULT, (6, 10, 11, 12, 13, 14, 18, 24, 29)),
+    "ycbv": DatasetParams(640, 480, VSD_DELTA_DEFAULT, (1, 13, 14, 16, 18, 19, 20, 21)),
+    "hope": DatasetParams(1920, 1080, VSD_DELTA_DEFAULT),
 }
 
 

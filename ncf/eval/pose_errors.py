@@ -1,4 +1,4 @@
-"""Per-estimate errors as bop_toolkit's eval_calc_errors.py computes them (BOP_EVAL.md §5).
+"""Per-estimate errors as bop_toolkit's eval_calc_errors.py computes them (docs/evaluation.md §5).
 
 Only (scene, image, object) triples of the targets are evaluated; of their estimates the
 ``inst_count`` best by score are kept (stable sort, so ties keep file order); each is compared

@@ -1,5 +1,5 @@
 """Matching and recall as bop_toolkit's eval_calc_scores.py / pose_matching.py / score.py, and the
-BOP'19 average recall of eval_bop19_pose.py (BOP_EVAL.md §6–7).
+BOP'19 average recall of eval_bop19_pose.py (docs/evaluation.md §6–7).
 """
 
 from __future__ import annotations

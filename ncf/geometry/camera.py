@@ -140,7 +140,7 @@ def depth_to_distance(
 ) -> np.ndarray:
     """Camera-Z depth → distance from the camera centre, as bop_toolkit's
     ``misc.depth_im_to_dist_im_fast``: dist = Z·sqrt(1 + ((x − cx)/fx)² + ((y − cy)/fy)²) at
-    integer pixel coordinates (x, y) (BOP_EVAL.md §1 explains the half-pixel quirk).
+    integer pixel coordinates (x, y) (docs/evaluation.md §1 explains the half-pixel quirk).
 
     Args:
         depth: (H, W) depth in mm, 0 = missing (stays 0).

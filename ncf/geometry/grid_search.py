@@ -1,6 +1,6 @@
 """Where to query the field: the dense voxel grid of the paper, or coarse-to-fine over it.
 
-Coarse-to-fine (beyond the paper): the fine grid's voxels (edge ``step``, DESIGN.md §2) are
+Coarse-to-fine (beyond the paper): the fine grid's voxels (edge ``step``, docs/design.md) are
 grouped into coarse voxels of edge ``step · 2^levels``. The field is evaluated at the coarse
 centres; a coarse voxel is subdivided (into 8) only when it may hold fine voxels near the
 surface: when its centre's |s| is below δ plus the largest distance from the centre to a fine
@@ -148,6 +148,6 @@ def coarse_to_fine(
         delta: the |s| below which a point is a correspondence, mm.
         levels: coarse levels above the fine grid (0: dense, every point evaluated).
         trusted: the largest |s| that is a distance: a network trained on SDFs clamped at δ
-            (DESIGN.md §2) says only "farther than δ" beyond it, so pass δ; inf for a true SDF.
+            (docs/design.md) says only "farther than δ" beyond it, so pass δ; inf for a true SDF.
     """
     return GridHierarchy(fine_points, step, origin, levels).search(field, delta, trusted)

@@ -106,3 +106,11 @@ def coordinate_normalization(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarr
     (y − centre) / half. The one place this scale is defined."""
     lo, size = bounding_box(vertices)
     return lo + size / 2.0, size / 2.0
+
+
+def bounding_sphere(vertices: np.ndarray) -> tuple[np.ndarray, float]:
+    """(centre (3,), radius) mm of the sphere about the bounding-box centre that holds every
+    vertex: what a zoom frames (the centre is what a 2D box's centre points at)."""
+    lo, size = bounding_box(vertices)
+    centre = lo + size / 2.0
+    return centre, float(np.linalg.norm(np.asarray(vertices) - centre, axis=1).max())

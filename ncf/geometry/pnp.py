@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ncf.config import INLIER_THRESHOLD_PX
 from ncf.geometry.camera import project
 
 # OpenCV stops early once log(1 − confidence) / log(1 − w^m) iterations are reached; with this
@@ -41,7 +42,7 @@ def pnp_ransac(
     uv: np.ndarray,
     K: np.ndarray,
     iterations: int = 200,
-    threshold_px: float = 4.0,
+    threshold_px: float = INLIER_THRESHOLD_PX,
     seed: int = 0,
 ) -> PnPResult:
     """Fits cam_R_obj, cam_t_obj to 2D-3D correspondences uv_i ≈ π(K, R·y_i + t).

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from ncf.config import INLIER_THRESHOLD_MM
 from ncf.geometry.kabsch import kabsch
 
 Array = np.ndarray | torch.Tensor
@@ -73,7 +74,7 @@ def kabsch_ransac(
     pts_obj: Array,
     pts_cam: Array,
     iterations: int = 200,
-    threshold: float = 20.0,
+    threshold: float = INLIER_THRESHOLD_MM,
     seed: int | None = None,
     confidence: float | None = None,
     min_sine: float = 1e-3,

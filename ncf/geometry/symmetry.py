@@ -1,6 +1,6 @@
 """Object symmetries discretised exactly as bop_toolkit's misc.get_symmetry_transformations.
 
-See BOP_EVAL.md §3. A transform S = (R_S, t_S) acts in the model frame; the pose that is
+See docs/evaluation.md §3. A transform S = (R_S, t_S) acts in the model frame; the pose that is
 equivalent to the GT (R_g, t_g) under S is (R_g·R_S, R_g·t_S + t_g).
 """
 

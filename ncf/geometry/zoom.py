@@ -97,18 +97,18 @@ def zoom_focal(distance: float, radius: float, size: int, fill: float) -> float:
 def zoom_on(
     K_cam: np.ndarray,
     centre_uv: np.ndarray,
-    depth: float,
+    distance: float,
     radius: float,
     size: int,
     fill: float,
     roll: float = 0.0,
 ) -> Zoom:
-    """The zoom onto an object whose centre projects to ``centre_uv`` at camera-Z ``depth``.
+    """The zoom onto an object whose centre projects to ``centre_uv`` at ``distance``.
 
     Args:
         K_cam: (3, 3) intrinsics of the real camera.
         centre_uv: (2,) the object centre's image coordinates in the real image, pixels.
-        depth: its camera-Z (estimated), mm.
+        distance: its (estimated) distance from the camera centre, mm.
         radius: the object's bounding-sphere radius, mm.
         size: zoomed image width = height, pixels.
         fill: share of the zoomed image that the sphere spans (e.g. 0.8).
@@ -116,11 +116,10 @@ def zoom_on(
     """
     K_cam = np.asarray(K_cam, np.float64)
     ray = np.linalg.solve(K_cam, np.array([centre_uv[0], centre_uv[1], 1.0]))
-    distance = float(depth * np.linalg.norm(ray))  # ray has z = 1: the centre is depth · ray
     R = camera_roll(roll) @ rotation_to_axis(ray)
     f = zoom_focal(distance, radius, size, fill)
     K = np.array([[f, 0.0, size / 2.0], [0.0, f, size / 2.0], [0.0, 0.0, 1.0]])
-    return Zoom(K=K, R=R, size=size, distance=distance, radius=float(radius))
+    return Zoom(K=K, R=R, size=size, distance=float(distance), radius=float(radius))
 
 
 def zoom_on_point(
@@ -129,5 +128,13 @@ def zoom_on_point(
 ) -> Zoom:  # fmt: skip
     """:func:`zoom_on` for a known 3D centre (3,) in the real camera frame, mm."""
     centre_cam = np.asarray(centre_cam, np.float64)
-    uv = (K_cam @ centre_cam)[:2] / (K_cam @ centre_cam)[2]
-    return zoom_on(K_cam, uv, float(centre_cam[2]), radius, size, fill, roll)
+    projected = np.asarray(K_cam, np.float64) @ centre_cam
+    uv = projected[:2] / projected[2]
+    return zoom_on(K_cam, uv, float(np.linalg.norm(centre_cam)), radius, size, fill, roll)
+
+
+def distance_from_sphere(projected_radius: float, radius: float, focal: float) -> float:
+    """The distance (mm) at which a sphere of ``radius`` mm has a silhouette of
+    ``projected_radius`` pixels under ``focal`` pixels (the inverse of :func:`zoom_focal`'s
+    relation): D = r · sqrt(1 + (f / ρ)²)."""
+    return float(radius * np.sqrt(1.0 + (focal / max(projected_radius, 1e-6)) ** 2))

@@ -1,10 +1,12 @@
-"""Estimate every target of a BOP split with one run per object; resumable, never half-written.
+"""Estimate every target of a BOP split; resumable, never half-written.
 
-Finished images are appended to ``OUT.partial`` as one JSON line each (a line cut short by a kill
-does not parse and is dropped); a rerun with the same settings skips them, and the results CSV
-is written atomically only when every image is done, after which the partial file is removed.
-The time of an image is the wall time of all its objects (features, field and RANSAC of every
-run), as the BOP rules ask.
+Each target's object is estimated by the estimator that knows it (one run per object, or one
+multi-object run for several). Zoom-mode estimators get the image's detections of the object
+(from a :class:`ncf.inference.detections.DetectionSource`). Finished images are appended to
+``OUT.partial`` as one JSON line each (a line cut short by a kill does not parse and is dropped);
+a rerun with the same settings skips them, and the results CSV is written atomically only when
+every image is done, after which the partial file is removed. The time of an image is the wall
+time of all its objects (detection, features, field and RANSAC), as the BOP rules ask.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from ncf.bop import BopDataset
 from ncf.bop.records import Target
 from ncf.bop.results import Estimate, write_results
 from ncf.errors import DataError
-from ncf.eval.analysis import correspondence_path, save_correspondences
+from ncf.inference.correspondence_files import correspondence_path, save_correspondences
+from ncf.inference.detections import DetectionSource
 from ncf.inference.estimate import PoseEstimate, PoseEstimator
 
 
@@ -117,11 +120,13 @@ def estimate_split(
     depth_range: tuple[float, float] | None = None,
     correspondences_dir: str | Path | None = None,
     progress: Callable[[int, int], None] = lambda done, total: None,
+    detections: DetectionSource | None = None,
 ) -> SplitSummary:
     """Writes a BOP19 results CSV for every target whose object has an estimator.
 
     Args:
-        estimators: obj_id → its :class:`PoseEstimator`.
+        estimators: obj_id → the :class:`PoseEstimator` that knows it.
+        detections: where zoom-mode estimators get their boxes (required when one needs them).
         depth_range: (near, far) mm; default :func:`split_depth_range`.
         correspondences_dir: also save each target's correspondences for ``ncf analyze``.
         progress: called with (images done, images in all) after each image.
@@ -133,6 +138,8 @@ def estimate_split(
     if not targets:
         raise DataError(dataset.split_path(split), None,
                         f"no target of objects {sorted(estimators)} in the split")  # fmt: skip
+    if detections is None and any(e.needs_boxes for e in estimators.values()):
+        raise DataError("--detections", None, "zoom-mode runs need detections")
     near_far = depth_range or split_depth_range(dataset, split)
     by_image: dict[tuple[int, int], list[Target]] = defaultdict(list)
     for target in targets:
@@ -141,6 +148,7 @@ def estimate_split(
         "split": split, "depth_range": list(near_far),
         "objects": sorted(estimators), "targets": len(targets),
         "inference": [repr(estimators[k].config) for k in sorted(estimators)],
+        "detections": type(detections).__name__ if detections is not None else None,
     }  # fmt: skip
     partial = out_csv.with_name(out_csv.name + ".partial")
     done = _read_partial(partial, settings)
@@ -162,13 +170,18 @@ def estimate_split(
                 raise DataError(scene.path / "rgb", None, f"image {im_id} not found")
             K = scene.camera[im_id].K
             began = time.perf_counter()
+            boxes, elsewhere = [], 0.0
+            if detections is not None and any(e.needs_boxes for e in estimators.values()):
+                boxes, elsewhere = detections.detect(scene_id, im_id, rgb, K)
             rows: list[dict] = []
             for target in by_image[(scene_id, im_id)]:
-                found = estimators[target.obj_id].estimate(
-                    rgb, K, near_far, return_correspondences=correspondences_dir is not None,
+                estimator = estimators[target.obj_id]
+                found = estimator.estimate(
+                    rgb, K, target.obj_id, depth_range=near_far,
+                    boxes=[b for b in boxes if b.obj_id == target.obj_id],
                     max_instances=max(target.inst_count or 1, 1),
+                    return_correspondences=correspondences_dir is not None,
                 )  # fmt: skip
-                found = found if isinstance(found, list) else [found]
                 rows += _rows(scene_id, im_id, target.obj_id, found)
                 corr = found[0].correspondences
                 if correspondences_dir is not None and corr is not None:
@@ -176,7 +189,7 @@ def estimate_split(
                     path.parent.mkdir(parents=True, exist_ok=True)
                     points = corr.pts_cam if corr.pts_cam is not None else corr.uv
                     save_correspondences(path, points, corr.pts_obj)
-            seconds = time.perf_counter() - began
+            seconds = time.perf_counter() - began + elsewhere
             times.append(seconds)
             for row in rows:
                 row["time"] = seconds

@@ -1,89 +1,59 @@
-"""What differs between NCF and the 2D-3D baselines in training: data, network, loss, errors.
+"""The methods by name and mode, and loading any run folder as a pose estimator.
 
-``METHODS[name]`` for name in ncf, bl-full, bl-visib; the training loop (train.py) is the same
-for all three.
+A run's method is the paper's name (``ncf``, ``bl-full``, ``bl-visib``); its mode — full image
+(the paper's) or zoom (object-centric) — is its model config's: a zoom preset trains the zoom
+variant. ``METHODS[(name, zoom)]`` is the :class:`ncf.methods.base.Method`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 
-from ncf.config import ModelConfig, SampleConfig
-from ncf.datasets.instances import Batch, ObjectInstances, collate
-from ncf.datasets.pixels import PixelBatch, PixelInstances, collate_pixels
-from ncf.models.baseline import Baseline, baseline_loss
-from ncf.models.field import NCF
-from ncf.models.losses import LossTerms, ncf_loss, symmetric_targets
+from ncf.config import InferenceConfig, ModelConfig
+from ncf.errors import DataError
+from ncf.inference.estimate import PoseEstimator
+from ncf.methods.base import Method
+from ncf.methods.baseline import BaselineMethod
+from ncf.methods.ncf import NcfMethod
+from ncf.methods.zoom_ncf import ZoomNcfMethod
+from ncf.runs import WEIGHTS, Run, load_weights
 
-
-@dataclass(frozen=True)
-class Method:
-    name: str
-    mask: str | None
-    """None for NCF; full or visib: the GT mask the baseline learns."""
-
-    def dataset(self, root: str, split: str, obj_id: int, model_cfg: ModelConfig,
-                samples: SampleConfig, augment: bool, seed: int,
-                roll_deg: float = 0.0) -> ObjectInstances:  # fmt: skip
-        if self.mask is None:
-            return ObjectInstances(root, split, obj_id, model_cfg, samples, augment, seed,
-                                   roll_deg)  # fmt: skip
-        return PixelInstances(
-            root, split, obj_id, model_cfg, samples, augment, seed, roll_deg, mask=self.mask
-        )
-
-    def model(self, model_cfg: ModelConfig) -> torch.nn.Module:
-        return NCF(model_cfg) if self.mask is None else Baseline(model_cfg)
-
-    def collate(self, items: list[dict]) -> Batch | PixelBatch:
-        return collate(items) if self.mask is None else collate_pixels(items)
-
-    def loss(self, net, batch, targets, model_cfg: ModelConfig, precision: str) -> LossTerms:
-        """Forward (bf16 autocast when asked) and the method's loss in fp32."""
-        device_type = batch.image.device.type
-        with torch.autocast(device_type, dtype=torch.bfloat16, enabled=precision == "bf16"):
-            outputs = net(batch.image, batch.pts_cam if self.mask is None else batch.uv)
-        if self.mask is None:
-            for out in outputs:
-                out.sdf, out.coords = out.sdf.float(), out.coords.float()
-            return ncf_loss(outputs, batch.sdf, targets(batch.coords_mm), model_cfg.loss)
-        for out in outputs:
-            out.coords, out.logits = out.coords.float(), out.logits.float()
-        return baseline_loss(outputs, batch.mask, targets(batch.coords_mm), model_cfg.loss)
-
-    @torch.no_grad()
-    def errors(self, model, batch, targets, model_cfg: ModelConfig) -> dict[str, list[float]]:
-        """Per example, last stack: ``coord_error_mm`` — mean ‖ŷ − ȳ^S‖ over the points that
-        have coordinates (near-surface points for NCF, mask pixels for the baseline) for the
-        best symmetry S — and ``sdf_error_mm`` (NCF: mean |clamp(ŝ) − clamp(s)|) or
-        ``mask_error`` (baseline: share of pixels with (q > 0.5) ≠ mask)."""
-        if self.mask is None:
-            out = model(batch.image, batch.pts_cam)[-1]
-            weight = batch.sdf.abs() < model_cfg.loss.sdf_clamp
-        else:
-            out = model(batch.image, batch.uv)[-1]
-            weight = batch.mask > 0.5
-        pred_mm = out.coords.float() * targets.half + targets.centre  # (B, N, 3)
-        sym_mm = symmetric_targets(batch.coords_mm, targets.R, targets.t)  # (B, S, N, 3)
-        dist = (pred_mm[:, None] - sym_mm).norm(dim=-1)  # (B, S, N)
-        per_sym = (dist * weight[:, None]).sum(-1) / weight.sum(-1).clamp_min(1)[:, None]
-        errors = {"coord_error_mm": per_sym.min(dim=1).values.tolist()}
-        if self.mask is None:
-            clamp = model_cfg.loss.sdf_clamp
-            sdf_pred = out.sdf.float().clamp(-clamp, clamp)
-            errors["sdf_error_mm"] = (
-                (sdf_pred - batch.sdf.clamp(-clamp, clamp)).abs().mean(-1).tolist()
-            )
-        else:
-            wrong = (out.probability() > 0.5) != weight
-            errors["mask_error"] = wrong.float().mean(-1).tolist()
-        return errors
-
-
-METHODS = {
-    "ncf": Method("ncf", None),
-    "bl-full": Method("bl-full", "full"),
-    "bl-visib": Method("bl-visib", "visib"),
+METHODS: dict[tuple[str, bool], Method] = {
+    ("ncf", False): NcfMethod(),
+    ("ncf", True): ZoomNcfMethod(),
+    ("bl-full", False): BaselineMethod("full", zoom=False),
+    ("bl-full", True): BaselineMethod("full", zoom=True),
+    ("bl-visib", False): BaselineMethod("visib", zoom=False),
+    ("bl-visib", True): BaselineMethod("visib", zoom=True),
 }
+METHOD_NAMES = ("ncf", "bl-full", "bl-visib")
+
+
+def method_of(name: str, model_cfg: ModelConfig) -> Method:
+    """The method ``name`` in the mode of ``model_cfg`` (zoom when it has a zoom)."""
+    key = (name, model_cfg.zoom is not None)
+    if key not in METHODS:
+        raise DataError("method", None, f"unknown {name!r}; choose from {', '.join(METHOD_NAMES)}")
+    return METHODS[key]
+
+
+def resolve_device(name: str) -> torch.device:
+    """auto (CUDA when present), cpu or cuda; DataError when CUDA is asked for but absent."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise DataError("--device cuda", None, "CUDA is not available on this machine")
+    return torch.device(name)
+
+
+def load_estimator(
+    path: str | Path, device: str = "auto", config: InferenceConfig | None = None
+) -> PoseEstimator:
+    """The pose estimator of any run folder (any method, either mode); nothing is unpickled."""
+    run = Run.read(path)
+    method = method_of(run.method, run.model)
+    model = method.network(run.model, len(run.objects))
+    load_weights(model, run.weights(), run.path / WEIGHTS)
+    return method.estimator(model, run, resolve_device(device), config or InferenceConfig())

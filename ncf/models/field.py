@@ -1,9 +1,11 @@
-"""f_NCF and the full NCF network: pixel-aligned features + normalised depth → (SDF, coordinates).
+"""f_NCF and the full-image NCF network: pixel-aligned features + normalised depth → (SDF,
+coordinates).
 
-DESIGN.md §2: a query point x (camera frame of the reference camera, mm) is projected to π(x);
-F is sampled there bilinearly (grid_sample, zero padding, align_corners=False: u → 2u/W − 1, the
-pixel-centre convention); the depth input is ‖x‖ / ‖(u − W/2, v − H/2, f)‖ (≈ z/f). Points that
-project outside the image get no correspondence and the SDF of "far outside".
+As the paper (docs/design.md, "The method"): a query point x (camera frame of the reference
+camera, mm) is projected to π(x); F is sampled there bilinearly (grid_sample, zero padding,
+align_corners=False: u → 2u/W − 1, the pixel-centre convention); the depth input is
+‖x‖ / ‖(u − W/2, v − H/2, f)‖ (= z/f). Points that project outside the image get no
+correspondence and the SDF of "far outside".
 """
 
 from __future__ import annotations
@@ -84,14 +86,30 @@ def normalized_depth(pts_cam: torch.Tensor, uv: torch.Tensor, camera: CameraConf
     return pts_cam.norm(dim=-1) / ray.norm(dim=-1)
 
 
-def sample_features(maps: torch.Tensor, uv: torch.Tensor, camera: CameraConfig) -> torch.Tensor:
-    """Bilinear samples (B, C, N) of maps (B, C, h, w) at pixel coordinates uv (B, N, 2)."""
-    grid = torch.stack(
-        [2.0 * uv[..., 0] / camera.width - 1.0, 2.0 * uv[..., 1] / camera.height - 1.0], -1
-    )
+def sample_features(
+    maps: torch.Tensor, uv: torch.Tensor, size: tuple[int, int]
+) -> torch.Tensor:
+    """Bilinear samples (B, C, N) of maps (B, C, h, w) at pixel coordinates uv (B, N, 2) of a
+    ``size`` = (width, height) image (pixel-centre convention: u → 2u/W − 1, zero padding)."""
+    width, height = size
+    grid = torch.stack([2.0 * uv[..., 0] / width - 1.0, 2.0 * uv[..., 1] / height - 1.0], -1)
     return F.grid_sample(maps, grid[:, :, None, :], align_corners=False, padding_mode="zeros")[
         ..., 0
     ]
+
+
+def in_image(uv: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """(B, N) bool: uv (B, N, 2) lies in [0, W) × [0, H)."""
+    width, height = size
+    return (uv[..., 0] >= 0) & (uv[..., 0] < width) & (uv[..., 1] >= 0) & (uv[..., 1] < height)
+
+
+def select_object(out: torch.Tensor, obj: torch.Tensor, channels: int) -> torch.Tensor:
+    """(B, channels, N) of a multi-object head's output (B, K · channels, N): each example's
+    own object's ``channels`` (obj (B,) indices in 0..K−1)."""
+    batch, _, n = out.shape
+    out = out.view(batch, -1, channels, n)
+    return out[torch.arange(batch, device=out.device), obj]
 
 
 class NCF(nn.Module):
@@ -109,12 +127,9 @@ class NCF(nn.Module):
         """The field on one feature map (B, C, h, w) at query points (B, N, 3)."""
         camera = self.cfg.camera
         uv = project_reference(pts_cam, camera)
-        inside = (
-            (pts_cam[..., 2] > 0)
-            & (uv[..., 0] >= 0) & (uv[..., 0] < camera.width)
-            & (uv[..., 1] >= 0) & (uv[..., 1] < camera.height)
-        )  # fmt: skip
-        features = sample_features(maps, uv, camera)
+        size = (camera.width, camera.height)
+        inside = (pts_cam[..., 2] > 0) & in_image(uv, size)
+        features = sample_features(maps, uv, size)
         depth = normalized_depth(pts_cam, uv, camera)
         field_cfg = self.cfg.field
         if field_cfg.depth_unit_mm > 0:

@@ -1,4 +1,4 @@
-"""The feature extractor F: PIFu's stacked hourglass (HGFilter), DESIGN.md §2.
+"""The feature extractor F: PIFu's stacked hourglass (HGFilter), docs/design.md.
 
 stem (7×7 stride-2 conv, GroupNorm, ReLU) → residual block → 2×2 average pool (stride 4) →
 residual blocks → ``stacks`` hourglasses of ``depth`` levels (average-pool down, bicubic up with
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -111,3 +112,9 @@ class StackedHourglass(nn.Module):
             if i < len(self.merge_features):
                 x = x + self.merge_features[i](features) + self.merge_outputs[i](maps[-1])
         return maps
+
+
+def image_tensor(rgb: np.ndarray) -> np.ndarray:
+    """(3, H, W) float32 in [-1, 1]: F's input from an (H, W, 3) uint8 RGB image (the one place
+    the pixel normalisation is defined)."""
+    return np.ascontiguousarray(rgb.astype(np.float32).transpose(2, 0, 1) / 127.5 - 1.0)

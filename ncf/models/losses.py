@@ -1,4 +1,4 @@
-"""The NCF training loss (paper eq. 3–5, DESIGN.md §2): L = L_y + λ·L_s, summed over stacks.
+"""The NCF training loss (paper eq. 3–5, docs/design.md): L = L_y + λ·L_s, summed over stacks.
 
 L_y = min over symmetry transforms S of (1/N) Σ 1(|ψ(x_i)| < δ) · Huber(y_i, ȳ_i^S), on normalised
 object coordinates (the Huber of R̄·y + t̄ against x, up to the rotation-invariant scale);

@@ -1,54 +1,61 @@
-"""Object-centric NCF: the network on a zoomed crop, one network for several objects.
+"""Zoom-mode NCF: the network on a zoom onto one object instance, one network for several objects.
 
 The same F (stacked hourglass) and f_NCF (the re-concatenating MLP) as the full-image network,
 on an S × S zoom (:mod:`ncf.geometry.zoom`). A query point is given by its zoom pixel (u, v) and
-its zoom-frame depth relative to the estimated centre, in object radii, (z − D) / r; the MLP
-also sees the zoom's scale log(D / r), because the depth residual that an apparent size implies
-is proportional to D / r. Outputs are per object (4 channels each: SDF through tanh, and the
-normalised object coordinates); each query reads its own object's.
+its zoom-frame depth relative to the estimated centre in object radii, (z − D) / r; the MLP also
+sees the zoom's scale log(D / r), because the depth offset that an apparent size implies grows
+with D / r (an object 10 % larger than expected in the zoom is 0.1 · D / r radii nearer). The
+outputs are per object (4 channels each: the SDF through tanh and the normalised object
+coordinates); each query reads its own object's.
 """
 
 from __future__ import annotations
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
-from ncf.config import EncoderConfig, FieldConfig, LossConfig
-from ncf.models.field import CorrespondenceField, FieldOutput
+from ncf.config import ModelConfig
+from ncf.models.field import (
+    CorrespondenceField,
+    FieldOutput,
+    in_image,
+    sample_features,
+    select_object,
+)
 from ncf.models.hourglass import StackedHourglass
 
 SCALE_CENTRE = 2.5
 """log(D / r) is fed minus this (D / r ≈ 12, the middle of the usual range)."""
+FIELD_CHANNELS = 4
+"""Per object: the SDF and 3 coordinates."""
 
 
 class ZoomNCF(nn.Module):
     """image (B, 3, S, S) in [-1, 1] + queries → one :class:`FieldOutput` per stack."""
 
-    def __init__(self, encoder: EncoderConfig, field: FieldConfig, loss: LossConfig, size: int,
-                 num_objects: int = 1) -> None:  # fmt: skip
+    def __init__(self, cfg: ModelConfig, num_objects: int = 1) -> None:
         super().__init__()
-        self.size, self.num_objects, self.loss_cfg = size, num_objects, loss
-        self.encoder = StackedHourglass(encoder)
-        self.field = CorrespondenceField(encoder.channels + 2, field, out_channels=4 * num_objects)
+        if cfg.zoom is None:
+            raise ValueError("ZoomNCF needs a ModelConfig with a zoom")
+        self.cfg, self.num_objects = cfg, num_objects
+        self.encoder = StackedHourglass(cfg.encoder)
+        self.field = CorrespondenceField(cfg.encoder.channels + 2, cfg.field,
+                                         out_channels=FIELD_CHANNELS * num_objects)  # fmt: skip
 
     def query(self, maps: torch.Tensor, uv: torch.Tensor, depth: torch.Tensor,
               scale: torch.Tensor, obj: torch.Tensor) -> FieldOutput:  # fmt: skip
         """The field on maps (B, C, h, w) at zoom pixels uv (B, N, 2) with depth offsets
-        (B, N) in radii, zoom scales (B,) log(D / r) and object indices (B,)."""
-        size = self.size
-        grid = uv * (2.0 / size) - 1.0
-        features = F.grid_sample(maps, grid[:, :, None, :], align_corners=False,
-                                 padding_mode="zeros")[..., 0]  # fmt: skip
+        (B, N) in object radii, zoom scales (B,) log(D / r) and object indices (B,)."""
+        size = self.cfg.image_size
+        features = sample_features(maps, uv, size)
         n = uv.shape[1]
         extra = torch.stack([depth, (scale - SCALE_CENTRE)[:, None].expand(-1, n)], dim=1)
-        out = self.field(torch.cat([features, extra.to(features.dtype)], dim=1))  # (B, 4K, N)
-        out = out.view(out.shape[0], self.num_objects, 4, n)
-        out = out[torch.arange(out.shape[0], device=out.device), obj]  # (B, 4, N)
-        inside = (uv >= 0).all(-1) & (uv < size).all(-1)
-        clamp_scale = self.loss_cfg.sdf_scale
-        sdf = torch.tanh(out[:, 0]) * clamp_scale
-        sdf = torch.where(inside, sdf, torch.full_like(sdf, clamp_scale))
+        out = self.field(torch.cat([features, extra.to(features.dtype)], dim=1))
+        out = select_object(out, obj, FIELD_CHANNELS)  # (B, 4, N)
+        inside = in_image(uv, size)
+        sdf_scale = self.cfg.loss.sdf_scale
+        sdf = torch.tanh(out[:, 0]) * sdf_scale
+        sdf = torch.where(inside, sdf, torch.full_like(sdf, sdf_scale))
         return FieldOutput(sdf=sdf, coords=out[:, 1:].transpose(1, 2), inside=inside)
 
     def forward(self, image, uv, depth, scale, obj) -> list[FieldOutput]:

@@ -1,6 +1,6 @@
 """Visible masks and visibility fractions of GT instances, as bop_toolkit computes them.
 
-BOP_EVAL.md §4.1 (the "bop19" visibility test) and §8 (scripts/calc_gt_info.py).
+docs/evaluation.md §4.1 (the "bop19" visibility test) and §8 (scripts/calc_gt_info.py).
 """
 
 from __future__ import annotations
@@ -9,13 +9,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ncf.bop import GroundTruthInfo
+from ncf.bop.records import VISIBILITY_DELTA_MM, GroundTruthInfo
 from ncf.geometry.camera import depth_to_distance, project
 from ncf.geometry.mesh import Mesh
 from ncf.render.raycast import raycast
 
 #: calc_gt_info's default tolerance (mm); BOP used 5 mm for ITODD and the BOP'20 PBR images.
-GT_INFO_DELTA = 15.0
 
 
 def visible_mask(dist_test: np.ndarray, dist_model: np.ndarray, delta: float) -> np.ndarray:
@@ -92,7 +91,7 @@ def instance_visibility(
     width: int,
     height: int,
     depth_test: np.ndarray,
-    delta: float = GT_INFO_DELTA,
+    delta: float = VISIBILITY_DELTA_MM,
     dist_test: np.ndarray | None = None,
 ) -> InstanceVisibility:
     """calc_gt_info for one instance: render it alone on a 3W × 3H canvas (principal point moved

@@ -36,7 +36,9 @@ class SynthConfig:
     """Every knob of the scene generator. Lengths in mm, angles in radians."""
 
     width: int = 640
+    """Image width, pixels."""
     height: int = 480
+    """Image height, pixels."""
     K: np.ndarray = field(default_factory=lambda: LM_K.copy())
     """Intrinsics of the W × H images (scaled from the LM camera when the size differs)."""
     jitter_camera: bool = False
@@ -46,8 +48,11 @@ class SynthConfig:
     azimuth_range: tuple[float, float] | None = None
     """With elevation_range: view directions as BOP's dataset parameters; None = uniform SO(3)."""
     elevation_range: tuple[float, float] | None = None
+    """Elevations of the view directions (radians), with azimuth_range."""
     targets_per_image: tuple[int, int] = (1, 3)
+    """Target instances per image (uniform in the range)."""
     distractors_per_image: tuple[int, int] = (2, 6)
+    """Distractors per image: other models (annotated) and procedural shapes."""
     occluded_share: float = 0.6
     """Share of targets that get a distractor placed in front of them."""
     partial_view_share: float = 0.1
@@ -58,10 +63,13 @@ class SynthConfig:
     photo_share: float = 0.5
     """Share of backgrounds (and ground planes) that are photo crops instead of procedural."""
     lights: tuple[int, int] = (1, 3)
+    """Point or directional lights per image."""
     noise_sigma: tuple[float, float] = (0.0, 4.0)
     """Gaussian sensor noise, in 8-bit grey levels."""
     blur_share: float = 0.4
+    """Share of images blurred (defocus / motion)."""
     supersample: int = 1
+    """Anti-aliasing: rays per pixel per axis."""
     shadow_stride: int = 2
     """Shadow rays from every n-th pixel per axis, interpolated: soft shadow edges, n² fewer."""
 

@@ -18,6 +18,7 @@ import open3d as o3d
 from ncf import bop
 from ncf.bop import images
 from ncf.bop.ply import write_ply
+from ncf.bop.records import TARGET_MIN_VISIB_FRACT
 from ncf.geometry.mesh import Mesh, bounding_box, diameter
 from ncf.geometry.transforms import random_rotation
 from ncf.render.raycast import Light, SceneObject, render
@@ -88,7 +89,7 @@ def write_toy_dataset(root: str | Path, num_images: int = 3, seed: int = 0) -> P
             images.write_mask(scene_dir / "mask_visib" / name, vis.mask_visib)
             gts[im_id].append(bop.GroundTruth(obj_id, *pose))
             infos[im_id].append(vis.info)
-            if vis.info.visib_fract >= 0.1:
+            if vis.info.visib_fract >= TARGET_MIN_VISIB_FRACT:
                 targets.append(bop.Target(1, im_id, obj_id, 1))
     bop.save_scene_camera(scene_dir / "scene_camera.json", cameras)
     bop.save_scene_gt(scene_dir / "scene_gt.json", gts)

@@ -1,7 +1,7 @@
 """``ncf synth``: a complete BOP dataset of synthetic images, in parallel, resumable, reproducible.
 
-Layout written (BOP_EVAL.md §2): ``models/`` and ``models_eval/`` (uniformly resampled) with a
-computed ``models_info.json``, ``camera.json``, and ``SPLIT/SCENE/`` folders of at most
+Layout written (docs/evaluation.md §2): ``models/`` and ``models_eval/`` (uniformly resampled)
+with a computed ``models_info.json``, ``camera.json``, and ``SPLIT/SCENE/`` folders of at most
 ``scene_size`` images with rgb, depth (uint16 PNG × depth_scale), mask/, mask_visib/,
 scene_camera.json, scene_gt.json and scene_gt_info.json (calc_gt_info: 3× canvas, δ = 15 mm, on
 the depth as stored); test splits also get ``test_targets_bop19.json``.
@@ -24,6 +24,7 @@ import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -32,14 +33,13 @@ from ncf import bop
 from ncf.bop import images
 from ncf.bop.files import atomic_path, write_text
 from ncf.bop.ply import read_ply
+from ncf.bop.records import TARGET_MIN_VISIB_FRACT, VISIBILITY_DELTA_MM
 from ncf.errors import DataError
 from ncf.geometry.mesh import Mesh, bounding_box, diameter, resample_uniform
-from ncf.render.visibility import GT_INFO_DELTA, instance_visibility
+from ncf.render.visibility import instance_visibility
 from ncf.synth.objects import builtin_objects, write_models
 from ncf.synth.scene import SynthConfig, distractor_pool, generate_view, scaled_K
 from ncf.synth.textures import PhotoPool, default_photo_paths, photo_paths
-
-VISIBLE_TARGET_MIN = 0.1  # enumerate_test_targets: instances at least 10 % visible
 
 
 @dataclass(frozen=True)
@@ -48,15 +48,23 @@ class SynthJob:
     models appear as annotated distractors."""
 
     out: Path
+    """Dataset folder to write (or resume, or extend)."""
     split: str
+    """Split folder name, e.g. train_synth or test."""
     num_images: int
+    """Images in the split."""
     config: SynthConfig = dataclasses.field(default_factory=SynthConfig)
     obj_ids: tuple[int, ...] | None = None
+    """Target obj_ids (default: every model)."""
     seed: int = 0
+    """The same seed gives the same files, with any number of workers."""
     scene_size: int = 1000
-    rgb_format: str = "jpg"
+    """Images per scene folder."""
+    rgb_format: Literal["jpg", "png"] = "jpg"
     depth_scale: float = 0.1
+    """mm per stored depth unit."""
     backgrounds: Path | None = None
+    """Folder of photos for background crops (default: scikit-image's sample photos)."""
 
     def settings(self) -> dict:
         """The JSON-able settings a resumed run must match."""
@@ -311,7 +319,7 @@ def _render_one(item: tuple[int, int]) -> tuple[int, tuple]:
         obj = placed.scene_object
         pose = (obj.cam_R_obj, obj.cam_t_obj)
         vis = instance_visibility(
-            obj.mesh, pose, view.K, cfg.width, cfg.height, depth, GT_INFO_DELTA
+            obj.mesh, pose, view.K, cfg.width, cfg.height, depth, VISIBILITY_DELTA_MM
         )
         name = bop.mask_filename(im_id, gt_id)
         images.write_mask(scene_dir / "mask" / name, vis.mask)
@@ -335,7 +343,7 @@ def _write_targets(out: Path, job: SynthJob, scenes: dict[int, list[int]]) -> No
         for im_id in scene.im_ids:
             counts: dict[int, int] = {}
             for gt, info in zip(scene.gt[im_id], scene.gt_info[im_id], strict=True):
-                if info.visib_fract >= VISIBLE_TARGET_MIN:
+                if info.visib_fract >= TARGET_MIN_VISIB_FRACT:
                     counts[gt.obj_id] = counts.get(gt.obj_id, 0) + 1
             targets += [bop.Target(scene_id, im_id, o, n) for o, n in sorted(counts.items())]
     bop.save_targets(out / "test_targets_bop19.json", targets)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ncf.bop.detections import Detection
 from ncf.bop.images import write_rgb
 from ncf.bop.ply import write_ply
 from ncf.geometry.mesh import Mesh, bounding_box
@@ -28,24 +29,24 @@ def write_figures(
     estimator: PoseEstimator,
     rgb: np.ndarray,
     K: np.ndarray,
-    depth_range: tuple[float, float],
+    obj_id: int,
     out_dir: str | Path,
     model: Mesh,
     gt: tuple[np.ndarray, np.ndarray] | None = None,
+    depth_range: tuple[float, float] | None = None,
+    boxes: list[Detection] | tuple = (),
 ) -> Figures:
-    """Estimates the pose in ``rgb`` and writes its pictures to ``out_dir``.
+    """Estimates the pose of ``obj_id`` in ``rgb`` and writes its pictures to ``out_dir``.
 
     Args:
         model: the object's mesh (object frame, mm), for the contours and the colour scale.
         gt: the GT pose (cam_R_obj, cam_t_obj), drawn in green when given.
+        depth_range, boxes: as :meth:`PoseEstimator.estimate` (boxes for zoom-mode runs).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    maps = estimator.features(rgb, K) if isinstance(estimator, PoseEstimator) else None
-    if maps is None:  # a baseline: no field to reconstruct a surface from
-        estimate = estimator.estimate(rgb, K, depth_range, return_correspondences=True)
-    else:
-        estimate = estimator.estimate(rgb, K, depth_range, return_correspondences=True, maps=maps)
+    estimate = estimator.estimate(rgb, K, obj_id, depth_range=depth_range, boxes=boxes,
+                                  return_correspondences=True)[0]  # fmt: skip
     pose = (estimate.cam_R_obj, estimate.cam_t_obj) if estimate.has_pose else None
     lo, size = bounding_box(model.vertices)
     files = {"input": out / "input.png", "overlay": out / "overlay.png"}
@@ -59,8 +60,8 @@ def write_figures(
         points = corr.pts_cam if corr.pts_cam is not None else corr.uv
         pts_obj = corr.pts_obj
     write_rgb(files["correspondences"], correspondence_overlay(rgb, K, points, pts_obj, lo, size))
-    if maps is not None and corr is not None and len(corr.pts_cam):
-        mesh = predicted_mesh(lambda p: estimator.field(maps, p), corr.pts_cam, lo, size)
+    if corr is not None and corr.field is not None and len(corr.pts_cam):
+        mesh = predicted_mesh(corr.field, corr.pts_cam, lo, size)
         if mesh is not None:
             files["mesh"] = out / "mesh.ply"
             write_ply(files["mesh"], mesh)

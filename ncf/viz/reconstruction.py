@@ -26,7 +26,7 @@ def predicted_mesh(
 
     Args:
         field: pts (n, 3) mm → (sdf (n,) mm, coords (n, 3) mm, inside (n,)), e.g.
-            ``lambda p: estimator.field(maps, p)``.
+            a :class:`ncf.inference.estimate.Correspondences` ``field``.
         pts_cam: (N, 3) correspondences' query points, mm (they say where the object is).
         lo, size: the model's bounding box (object frame, mm), for the colours.
         step: grid step, mm (coarsened automatically to stay under ``max_points``).

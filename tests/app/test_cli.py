@@ -80,7 +80,7 @@ def test_synth_bad_input_is_one_line_exit_2(tmp_path):
     cases = [
         (["--objects", "builtin", "--depth-range", "900,300"], "need 0 < NEAR < FAR"),
         (["--objects", "builtin", "--depth-range", "abc"], "expected two numbers"),
-        ([], "exactly one of --models DIR or --objects builtin"),
+        ([], "exactly one of --models FOLDER or --objects builtin"),
         (["--models", str(tmp_path)], "no obj_XXXXXX.ply models"),
         (["--objects", "builtin", "--obj-ids", "7"], "unknown ids [7]"),
     ]
@@ -109,12 +109,12 @@ def test_estimate_a_split_writes_a_results_csv(tiny_run, toy_root, tmp_path):
 
 
 def test_estimate_resumes_from_the_finished_images(tiny_run, toy_root, tmp_path, monkeypatch):
-    import ncf.inference.split as split_module
     from ncf.bop.results import read_results
+    from ncf.methods.ncf import NcfEstimator
 
     out = tmp_path / "r.csv"
     calls = []
-    original = split_module.PoseEstimator.estimate
+    original = NcfEstimator.estimate
 
     def interrupted(self, *args, **kwargs):
         if len(calls) == 2:
@@ -122,13 +122,13 @@ def test_estimate_resumes_from_the_finished_images(tiny_run, toy_root, tmp_path,
         calls.append(1)
         return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(split_module.PoseEstimator, "estimate", interrupted)
+    monkeypatch.setattr(NcfEstimator, "estimate", interrupted)
     args = ["estimate", "--run", str(tiny_run), "--dataset", str(toy_root), "--out", str(out)]
     runner.invoke(app, args)
     assert not out.exists()  # never a half-written CSV
     partial = out.with_name("r.csv.partial")
     assert len(partial.read_text().splitlines()) == 3  # settings + 2 finished images
-    monkeypatch.setattr(split_module.PoseEstimator, "estimate", original)
+    monkeypatch.setattr(NcfEstimator, "estimate", original)
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     assert "(2 done before)" in result.output

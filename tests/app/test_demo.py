@@ -1,6 +1,6 @@
 import shutil
 
-from ncf.app.demo import DemoRecipe, run_demo, shipped_runs
+from ncf.app.demo import DemoRecipe, find_runs, run_demo
 
 
 def test_demo_pipeline_writes_a_report(tiny_run, tiny_baseline_run, tmp_path):
@@ -10,6 +10,8 @@ def test_demo_pipeline_writes_a_report(tiny_run, tiny_baseline_run, tmp_path):
     shutil.copytree(tiny_run, runs / "ncf_obj01")
     shutil.copytree(tiny_baseline_run, runs / "bl-full_obj01")
     shutil.copytree(tiny_baseline_run, runs / "bl-visib_obj01")
+    config = runs / "bl-full_obj01" / "config.json"  # the same network stands in for BL-full
+    config.write_text(config.read_text().replace('"method": "bl-visib"', '"method": "bl-full"'))
     lines = []
     result = run_demo(tmp_path / "demo", recipe=DemoRecipe(test_images=3), runs_dir=runs,
                       workers=1, say=lines.append)  # fmt: skip
@@ -25,7 +27,10 @@ def test_demo_pipeline_writes_a_report(tiny_run, tiny_baseline_run, tmp_path):
     assert any("AR" in line for line in lines)
 
 
-def test_shipped_runs_are_found_by_name(tiny_run, tmp_path):
-    shutil.copytree(tiny_run, tmp_path / "ncf_obj03")
+def test_runs_are_found_by_their_config_not_their_name(tiny_run, tiny_baseline_run, tmp_path):
+    shutil.copytree(tiny_run, tmp_path / "anything")
+    shutil.copytree(tiny_baseline_run, tmp_path / "ncf_obj03")  # a misleading name
     (tmp_path / "other").mkdir()
-    assert list(shipped_runs(tmp_path)) == ["ncf_obj03"]
+    found = find_runs(tmp_path)
+    assert sorted(found) == ["bl-visib", "ncf"]
+    assert [run.path.name for run in found["ncf"]] == ["anything"]

@@ -7,10 +7,9 @@ from typer.testing import CliRunner
 from ncf.app.cli import app
 from ncf.bop import BopDataset
 from ncf.errors import DataError
-from ncf.eval.analysis import (
-    _bin_of,
+from ncf.eval.analysis import _bin_of, inlier_fractions
+from ncf.inference.correspondence_files import (
     correspondence_path,
-    inlier_fractions,
     load_correspondences,
     save_correspondences,
 )

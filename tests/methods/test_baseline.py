@@ -4,9 +4,10 @@ import torch
 
 from ncf.bop import BopDataset
 from ncf.config import SampleConfig, preset
-from ncf.datasets.pixels import PixelInstances, collate_pixels
+from ncf.datasets.pixels import PixelExamples, collate_pixels
 from ncf.geometry.camera import project
-from ncf.methods.baseline import BaselineEstimator, load_estimator
+from ncf.methods.baseline import BaselineEstimator
+from ncf.methods.registry import load_estimator
 from ncf.models.baseline import Baseline, baseline_loss
 from ncf.models.losses import symmetric_targets
 
@@ -15,8 +16,8 @@ SAMPLES = SampleConfig(mask_pixels=200, other_pixels=200)
 
 def test_pixel_targets_are_the_visible_or_full_surface(toy_root):
     cfg = preset("tiny")
-    full = PixelInstances(toy_root, "test", 1, cfg, SAMPLES, False, 0, mask="full")
-    visib = PixelInstances(toy_root, "test", 1, cfg, SAMPLES, False, 0, mask="visib")
+    full = PixelExamples(toy_root, "test", 1, cfg, SAMPLES, False, 0, mask="full")
+    visib = PixelExamples(toy_root, "test", 1, cfg, SAMPLES, False, 0, mask="visib")
     a, b = full[0], visib[0]
     # Pixels in the mask carry object coordinates on the model's surface (the box 60×40×30).
     inside = a["mask"] > 0
@@ -25,8 +26,8 @@ def test_pixel_targets_are_the_visible_or_full_surface(toy_root):
     on_face = np.isclose(np.abs(coords), [30, 20, 15], atol=0.05).any(axis=1)
     assert on_face.mean() > 0.99
     # Re-projecting y with the GT pose lands on the pixel it was sampled at.
-    scene_id, im_id, gt_id = full.items[0]
-    gt = BopDataset(toy_root).scene("test", scene_id).gt[im_id][gt_id]
+    e = full.examples[0]
+    gt = BopDataset(toy_root).scene("test", e.scene_id).gt[e.im_id][e.gt_id]
     from ncf.geometry.reference import reference_K
 
     uv = project(coords @ gt.cam_R_obj.T + gt.cam_t_obj, reference_K(cfg.camera))
@@ -41,8 +42,8 @@ def test_the_mask_choice_is_honoured(toy_root):
     own: every BL-visib mask pixel is in the full mask, not every BL-full one is visible."""
     cfg = preset("tiny")
     big = SampleConfig(mask_pixels=4000, other_pixels=100)
-    ds_full = PixelInstances(toy_root, "test", 1, cfg, big, False, 0, mask="full")
-    ds_vis = PixelInstances(toy_root, "test", 1, cfg, big, False, 0, mask="visib")
+    ds_full = PixelExamples(toy_root, "test", 1, cfg, big, False, 0, mask="full")
+    ds_vis = PixelExamples(toy_root, "test", 1, cfg, big, False, 0, mask="visib")
     differs = 0
     for i in range(len(ds_full)):
         full = {tuple(p) for p in ds_full[i]["uv"][ds_full[i]["mask"] > 0]}
@@ -55,7 +56,7 @@ def test_the_mask_choice_is_honoured(toy_root):
 def test_baseline_overfits_one_batch(toy_root):
     torch.manual_seed(0)
     cfg = preset("tiny")
-    data = PixelInstances(toy_root, "test", 1, cfg, SAMPLES, False, 0, mask="visib")
+    data = PixelExamples(toy_root, "test", 1, cfg, SAMPLES, False, 0, mask="visib")
     batch = collate_pixels([data[0], data[1]])
     model = Baseline(cfg)
     half = torch.tensor([30.0, 20.0, 15.0])
@@ -85,8 +86,8 @@ def test_baseline_estimator_is_loaded_for_a_baseline_run(tiny_baseline_run, toy_
     assert isinstance(est, BaselineEstimator)
     scene = BopDataset(toy_root).scene("test", 1)
     im_id = scene.im_ids[0]
-    result = est.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, (300.0, 800.0),
-                          return_correspondences=True)  # fmt: skip
+    (result,) = est.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, 1,
+                             return_correspondences=True)  # fmt: skip
     assert result.num_queries == 160 * 120
     if result.has_pose:
         np.testing.assert_allclose(result.cam_R_obj @ result.cam_R_obj.T, np.eye(3), atol=1e-6)
@@ -107,16 +108,19 @@ def test_baseline_with_planted_outputs_finds_the_exact_pose(tiny_baseline_run, t
     mesh = BopDataset(toy_root).load_model(gt.obj_id)
     K_ref = reference_K(est.cfg.camera)
 
-    def pixels(maps):
+    centre, half = est.normalization(gt.obj_id)
+
+    def pixels(maps, size, obj):
         from ncf.geometry.camera import pixel_centers
 
         uv = pixel_centers(120, 160).reshape(-1, 2)
         depth = raycast([mesh], [(gt.cam_R_obj, gt.cam_t_obj)], K_ref, 160, 120).depth.ravel()
         pts = unproject(uv, np.where(depth > 0, depth, 1.0), K_ref)
-        return uv, (pts - gt.cam_t_obj) @ gt.cam_R_obj, (depth > 0).astype(np.float32)
+        coords = ((pts - gt.cam_t_obj) @ gt.cam_R_obj - centre) / half
+        return uv, coords, (depth > 0).astype(np.float32)
 
     est.pixels = pixels
-    result = est.estimate(scene.load_rgb(im_id), scene.camera[im_id].K)
+    (result,) = est.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, gt.obj_id)
     assert result.has_pose
     np.testing.assert_allclose(result.cam_R_obj, gt.cam_R_obj, atol=1e-3)
     np.testing.assert_allclose(result.cam_t_obj, gt.cam_t_obj, atol=0.5)

@@ -6,7 +6,8 @@ import torch
 
 from ncf.bop import BopDataset
 from ncf.errors import DataError
-from ncf.inference.estimate import InferenceConfig, PoseEstimator
+from ncf.config import InferenceConfig
+from ncf.methods.registry import load_estimator
 
 
 @pytest.fixture(scope="module")
@@ -18,15 +19,17 @@ def view(toy_root):
 
 def test_run_config_says_what_inference_needs(tiny_run):
     content = json.loads((tiny_run / "config.json").read_text())
-    assert content["object"]["obj_id"] == 1
+    assert list(content["objects"]) == ["1"] and content["method"] == "ncf"
     # The toy box is 60 × 40 × 30 mm centred at the origin: half sizes 30, 20, 15.
-    assert content["object"]["coord_half"] == pytest.approx([30, 20, 15], abs=1e-3)
+    assert content["objects"]["1"]["coord_half"] == pytest.approx([30, 20, 15], abs=1e-3)
+    near, far = content["objects"]["1"]["depth_range"]
+    assert 0 < near < far
 
 
 def test_estimate_returns_a_pose_or_a_reason(tiny_run, view):
     rgb, K = view
-    est = PoseEstimator.load(tiny_run, config=InferenceConfig(step_mm=10.0))
-    result = est.estimate(rgb, K, (300.0, 800.0), return_correspondences=True)
+    est = load_estimator(tiny_run, config=InferenceConfig(step_mm=10.0))
+    result = est.estimate(rgb, K, 1, depth_range=(300.0, 800.0), return_correspondences=True)[0]
     assert result.num_queries > 1000
     assert set(result.timings) == {"features", "field", "ransac", "total"}
     if result.has_pose:
@@ -42,9 +45,9 @@ def test_estimate_returns_a_pose_or_a_reason(tiny_run, view):
 def test_chunking_does_not_change_the_result(tiny_run, view):
     rgb, K = view
     results = [
-        PoseEstimator.load(tiny_run, config=InferenceConfig(chunk=chunk)).estimate(
-            rgb, K, (300.0, 800.0), return_correspondences=True
-        )
+        load_estimator(tiny_run, config=InferenceConfig(chunk=chunk)).estimate(
+            rgb, K, 1, depth_range=(300.0, 800.0), return_correspondences=True
+        )[0]
         for chunk in (997, 1 << 20)
     ]
     a, b = (r.correspondences for r in results)
@@ -53,26 +56,35 @@ def test_chunking_does_not_change_the_result(tiny_run, view):
     np.testing.assert_allclose(results[0].cam_t_obj, results[1].cam_t_obj, atol=1e-3)
 
 
-def test_given_feature_maps_are_used_as_they_are(tiny_run, view):
+def test_the_attached_field_is_the_one_the_correspondences_came_from(tiny_run, view):
     rgb, K = view
-    est = PoseEstimator.load(tiny_run)
-    own = est.estimate(rgb, K, (300.0, 800.0), return_correspondences=True)
-    given = est.estimate(rgb, K, (300.0, 800.0), return_correspondences=True,
-                         maps=est.features(rgb, K))  # fmt: skip
-    np.testing.assert_array_equal(given.correspondences.pts_obj, own.correspondences.pts_obj)
-    blank = est.estimate(rgb, K, (300.0, 800.0), maps=est.features(np.zeros_like(rgb), K))
-    assert blank.num_correspondences != own.num_correspondences  # not recomputed from rgb
+    est = load_estimator(tiny_run)
+    own = est.estimate(rgb, K, 1, depth_range=(300.0, 800.0), return_correspondences=True)[0]
+    corr = own.correspondences
+    assert corr.field is not None and len(corr.pts_cam)
+    sdf, coords, inside = corr.field(corr.pts_cam)
+    np.testing.assert_allclose(sdf, corr.sdf, atol=1e-5)
+    np.testing.assert_allclose(coords, corr.pts_obj, atol=1e-4)
+    assert inside.all()
+    plain = est.estimate(rgb, K, 1, depth_range=(300.0, 800.0))[0]
+    assert plain.correspondences is None
+
+
+def test_an_unknown_object_is_a_result_not_an_exception(tiny_run, view):
+    rgb, K = view
+    result = load_estimator(tiny_run).estimate(rgb, K, 7)
+    assert len(result) == 1 and not result[0].has_pose and "obj_id 7" in result[0].reason
 
 
 def test_no_correspondences_is_a_result_not_an_exception(tiny_run, view):
     rgb, K = view
-    est = PoseEstimator.load(tiny_run)
+    est = load_estimator(tiny_run)
     with torch.no_grad():  # the SDF output saturates at "far outside" everywhere
         est.model.field.layers[-1].bias[0] = 100.0
-    result = est.estimate(rgb, K, (300.0, 800.0))
+    (result,) = est.estimate(rgb, K, 1, depth_range=(300.0, 800.0))
     assert not result.has_pose and result.score == 0
     assert result.reason == "no correspondences" and result.num_correspondences == 0
-    many = est.estimate(rgb, K, (300.0, 800.0), max_instances=3)
+    many = est.estimate(rgb, K, 1, depth_range=(300.0, 800.0), max_instances=3)
     assert len(many) == 1 and not many[0].has_pose
 
 
@@ -80,40 +92,41 @@ def test_a_planted_field_gives_the_exact_pose(tiny_run, view):
     """With the field replaced by exact correspondences of a known pose, estimate returns it:
     the whole chain (grid, |s| < δ selection, mm conversion, RANSAC, refit) is consistent."""
     rgb, K = view
-    est = PoseEstimator.load(tiny_run)
+    est = load_estimator(tiny_run)
     R = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])
     t = np.array([20.0, -10.0, 600.0])
 
-    def field(maps, pts):  # a sphere of radius 40 at t, coordinates exact
+    def field(maps, pts, obj_id):  # a sphere of radius 40 at t, coordinates exact
         d = np.linalg.norm(pts - t, axis=1) - 40.0
         return d.astype(np.float32), (pts - t) @ R, np.ones(len(pts), bool)
 
     est.field = field
-    result = est.estimate(rgb, K, (300.0, 800.0))
+    (result,) = est.estimate(rgb, K, 1, depth_range=(300.0, 800.0))
     assert result.has_pose and result.num_inliers == result.num_correspondences > 100
     np.testing.assert_allclose(result.cam_R_obj, R, atol=1e-6)
     np.testing.assert_allclose(result.cam_t_obj, t, atol=1e-4)
-    coarse = PoseEstimator.load(tiny_run, config=InferenceConfig(levels=1))
+    coarse = load_estimator(tiny_run, config=InferenceConfig(levels=1))
     coarse.field = field
-    coarse.half = np.full(3, 40.0)  # the planted object's size, for safe_levels
-    fast = coarse.estimate(rgb, K, (300.0, 800.0))
+    # the planted object's size, for safe_levels
+    coarse.normalization = lambda obj_id: (np.zeros(3), np.full(3, 40.0))
+    (fast,) = coarse.estimate(rgb, K, 1, depth_range=(300.0, 800.0))
     assert fast.num_correspondences == result.num_correspondences
     assert fast.num_queries * 5 <= result.num_queries
 
 
 def test_two_instances_by_sequential_ransac(tiny_run, view):
     rgb, K = view
-    est = PoseEstimator.load(tiny_run)
+    est = load_estimator(tiny_run)
     poses = [(np.eye(3), np.array([-60.0, 0.0, 600.0])), (np.eye(3), np.array([70.0, 10.0, 650.0]))]
 
-    def field(maps, pts):
+    def field(maps, pts, obj_id):
         d = np.stack([np.linalg.norm(pts - t, axis=1) - 25.0 for _, t in poses])
         nearest = d.argmin(0)
         t_near = np.stack([poses[i][1] for i in nearest])
         return d.min(0).astype(np.float32), pts - t_near, np.ones(len(pts), bool)
 
     est.field = field
-    found = est.estimate(rgb, K, (300.0, 800.0), max_instances=3)
+    found = est.estimate(rgb, K, 1, depth_range=(300.0, 800.0), max_instances=3)
     assert len(found) == 2
     centres = sorted(tuple(np.round(f.cam_t_obj)) for f in found)
     assert centres == [(-60.0, 0.0, 600.0), (70.0, 10.0, 650.0)]
@@ -121,7 +134,7 @@ def test_two_instances_by_sequential_ransac(tiny_run, view):
 
 def test_load_refuses_a_folder_without_a_run(tmp_path):
     with pytest.raises(DataError, match=r"config\.json"):
-        PoseEstimator.load(tmp_path)
+        load_estimator(tmp_path)
 
 
 def test_load_refuses_a_pickle_named_as_weights(tiny_run, tmp_path):
@@ -132,4 +145,4 @@ def test_load_refuses_a_pickle_named_as_weights(tiny_run, tmp_path):
     shutil.copytree(tiny_run, run)
     (run / "weights.safetensors").write_bytes(pickle.dumps({"a": 1}))
     with pytest.raises(DataError, match="not a safetensors file"):
-        PoseEstimator.load(run)
+        load_estimator(run)

@@ -62,7 +62,7 @@ def test_projection_sampling_and_depth_input_follow_the_pixel_convention():
     columns = torch.arange(w, dtype=torch.float32).expand(1, 1, h, w)
     centres = torch.tensor([[[10.5, 3.5], [99.5, 70.5]]])
     torch.testing.assert_close(
-        sample_features(columns, centres, cfg)[0, 0], torch.tensor([10.0, 99.0])
+        sample_features(columns, centres, (cfg.width, cfg.height))[0, 0], torch.tensor([10.0, 99.0])
     )
 
 

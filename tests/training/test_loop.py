@@ -6,16 +6,16 @@ import sys
 import pytest
 from safetensors.torch import load_file
 
-from ncf.config import SampleConfig
+from ncf.config import SampleConfig, TrainConfig
 from ncf.errors import DataError
-from ncf.training.loop import TrainConfig, train
+from ncf.training.loop import train
 
 SAMPLES = SampleConfig(near_surface=600, in_sphere=100, in_frustum=100, inside=150, outside=150)
 
 
 def config(toy_root, out, **kwargs):
     fields = dict(
-        dataset=str(toy_root), split="test", obj_id=1, out=str(out), preset="tiny", steps=6,
+        dataset=str(toy_root), split="test", obj_ids=(1,), out=str(out), preset="tiny", steps=6,
         batch_size=2, lr=1e-3, checkpoint_every=3, log_every=1, samples=SAMPLES,
     )  # fmt: skip
     return TrainConfig(**{**fields, **kwargs})
@@ -55,7 +55,7 @@ def test_dataloader_workers_give_the_same_batches(toy_root, tmp_path):
 
 def test_bad_object_is_a_data_error(toy_root, tmp_path):
     with pytest.raises(DataError, match="unknown obj_id"):
-        train(config(toy_root, tmp_path / "d", obj_id=9))
+        train(config(toy_root, tmp_path / "d", obj_ids=(9,)))
 
 
 def test_ddp_on_two_cpu_processes_matches_one_process(toy_root, tmp_path):
@@ -63,7 +63,7 @@ def test_ddp_on_two_cpu_processes_matches_one_process(toy_root, tmp_path):
     env["OMP_NUM_THREADS"] = "1"
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2",
            "--master-port", "29517", "-m", "ncf", "train", "--dataset", str(toy_root),
-           "--split", "test", "--obj-id", "1", "--out", str(tmp_path / "two"), "--preset", "tiny",
+           "--split", "test", "--obj-ids", "1", "--out", str(tmp_path / "two"), "--preset", "tiny",
            "--steps", "3", "--batch-size", "1", "--lr", "1e-3", "--checkpoint-every", "3",
            "--device", "cpu"]  # fmt: skip
     # The CLI samples the paper's query-point counts: the single process does the same, with
@@ -101,10 +101,9 @@ def test_epochs_set_the_steps_and_validation_estimates_poses(toy_root, tmp_path)
                  val_examples=2, val_poses=2)  # fmt: skip
     logs = train(run)
     # 2 epochs of the toy split's instances of object 1 at batch 2.
-    from ncf.config import preset
-    from ncf.datasets.instances import ObjectInstances
+    from ncf.datasets.examples import InstanceSet
 
-    n = len(ObjectInstances(toy_root, "test", 1, preset("tiny")))
+    n = len(InstanceSet(toy_root, "test", (1,)))
     assert logs[-1].step == -(-2 * n // 2)
     rows = list(csv.DictReader(open(tmp_path / "e" / "val.csv")))
     assert 0.0 <= float(rows[-1]["pose_recall_mssd"]) <= 1.0

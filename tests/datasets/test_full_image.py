@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ncf.config import SampleConfig, preset
-from ncf.datasets.instances import ObjectInstances, collate
+from ncf.datasets.full_image import NcfExamples, collate_fields
 from ncf.errors import DataError
 from ncf.geometry.camera import reference_homography
 from ncf.geometry.mesh import coordinate_normalization
@@ -49,15 +49,15 @@ def test_remapped_images_agree_where_the_3d_points_project(toy_root):
 
 
 def test_instances_and_their_targets(toy_root):
-    ds = ObjectInstances(toy_root, "test", 1, preset("tiny"), SMALL_SAMPLES, seed=3)
+    ds = NcfExamples(toy_root, "test", 1, preset("tiny"), SMALL_SAMPLES, seed=3)
     assert len(ds) == 3
     item = ds[1]
     assert (
         item["image"].shape == (3, 120, 160)
         and -1.0 <= item["image"].min() <= item["image"].max() <= 1.0
     )
-    scene_id, im_id, gt_id = ds.items[1]
-    gt = ds.dataset.scene("test", scene_id).gt[im_id][gt_id]
+    example = ds.examples[1]
+    gt = ds.dataset.scene("test", example.scene_id).gt[example.im_id][example.gt_id]
     np.testing.assert_allclose(
         item["coords_mm"] @ gt.cam_R_obj.T + gt.cam_t_obj, item["pts_cam"], atol=1e-3
     )
@@ -66,16 +66,16 @@ def test_instances_and_their_targets(toy_root):
     np.testing.assert_array_equal(again["pts_cam"], item["pts_cam"])  # reproducible per item
     ds.epoch = 1
     assert not np.array_equal(ds[1]["pts_cam"], item["pts_cam"])  # new samples each epoch
-    batch = collate([ds[0], ds[1]])
+    batch = collate_fields([ds[0], ds[1]])
     assert batch.image.shape == (2, 3, 120, 160) and batch.sdf.shape == (2, 400)
-    centre, half = coordinate_normalization(ds.mesh.vertices)
+    centre, half = coordinate_normalization(ds.obj.mesh.vertices)
     np.testing.assert_allclose(centre, 0.0, atol=1e-9)
     np.testing.assert_allclose(half, [30.0, 20.0, 15.0], atol=1e-9)
 
 
 def test_bad_object_or_no_visible_instance(toy_copy):
     with pytest.raises(DataError, match='"7": unknown obj_id'):
-        ObjectInstances(toy_copy, "test", 7, preset("tiny"))
+        NcfExamples(toy_copy, "test", 7, preset("tiny"))
     info = toy_copy / "test" / "000001" / "scene_gt_info.json"
     content = json.loads(info.read_text())
     for entries in content.values():
@@ -83,7 +83,7 @@ def test_bad_object_or_no_visible_instance(toy_copy):
             e["visib_fract"] = 0.0
     info.write_text(json.dumps(content))
     with pytest.raises(DataError, match="no visible instance of obj_id 1"):
-        ObjectInstances(toy_copy, "test", 1, preset("tiny"))
+        NcfExamples(toy_copy, "test", 1, preset("tiny"))
 
 
 def test_items_do_not_reread_the_scene_files(toy_copy, monkeypatch):
@@ -92,11 +92,11 @@ def test_items_do_not_reread_the_scene_files(toy_copy, monkeypatch):
     import shutil
 
     from ncf.bop import BopDataset
-    from ncf.datasets.pixels import PixelInstances
+    from ncf.datasets.pixels import PixelExamples
 
     shutil.copytree(toy_copy / "test" / "000001", toy_copy / "test" / "000002")
-    ds = ObjectInstances(toy_copy, "test", 1, preset("tiny"), SMALL_SAMPLES, seed=3)
-    pixels = PixelInstances(toy_copy, "test", 1, preset("tiny"), SMALL_SAMPLES, seed=3)
+    ds = NcfExamples(toy_copy, "test", 1, preset("tiny"), SMALL_SAMPLES, seed=3)
+    pixels = PixelExamples(toy_copy, "test", 1, preset("tiny"), SMALL_SAMPLES, seed=3)
     before = ds[1]
     for scene in ("000001", "000002"):
         for name in ("scene_gt.json", "scene_camera.json", "scene_gt_info.json"):
@@ -110,8 +110,6 @@ def test_items_do_not_reread_the_scene_files(toy_copy, monkeypatch):
     for i in (0, 3, 1, 4):  # alternating between the two scenes
         ds[i], pixels[i]
     np.testing.assert_array_equal(ds[1]["pts_cam"], before["pts_cam"])
-    example = ds.examples[1]
-    assert (example.scene_id, example.im_id, example.gt_id) == ds.items[1]
 
 
 @pytest.mark.parametrize("method", ["bl-full", "ncf"])
@@ -120,11 +118,14 @@ def test_camera_roll_turns_the_image_and_the_pose_together(toy_root, method):
     image; the 3D targets are the rolled pose's."""
     from ncf.bop.images import read_mask
     from ncf.geometry.reference import reference_K
-    from ncf.methods.registry import METHODS
+    from ncf.config import TrainConfig
+    from ncf.methods.registry import method_of
     from ncf.render.raycast import raycast
 
     cfg = preset("tiny")
-    data = METHODS[method].dataset(toy_root, "test", 1, cfg, SMALL_SAMPLES, False, 3, 180.0)
+    train = TrainConfig(str(toy_root), "test", (1,), "", samples=SMALL_SAMPLES, roll_deg=180.0)
+    data = method_of(method, cfg).dataset(train, "test", cfg, True, 3)
+    data.augment_images = False
     cam = cfg.camera
     angles = []
     for index in range(len(data)):
@@ -136,8 +137,8 @@ def test_camera_roll_turns_the_image_and_the_pose_together(toy_root, method):
         size = (cam.width, cam.height)
         mask = read_mask(example.mask).astype(np.uint8)
         mask = cv2.warpPerspective(mask, H, size, flags=cv2.INTER_NEAREST) > 0
-        hits = raycast([data.mesh], [(view.gt.cam_R_obj, view.gt.cam_t_obj)], reference_K(cfg.camera),
-                       cam.width, cam.height)  # fmt: skip
+        hits = raycast([data.obj.mesh], [(view.gt.cam_R_obj, view.gt.cam_t_obj)],
+                       reference_K(cfg.camera), cam.width, cam.height)  # fmt: skip
         silhouette = hits.depth > 0
         assert (mask & silhouette).sum() / (mask | silhouette).sum() > 0.85
         item = data[index]

@@ -1,0 +1,64 @@
+"""From a 2D detection to the zoom that zoom-mode inference looks through.
+
+The zoom is centred on the box's centre; the object's distance comes from the box's size: the
+bounding sphere's projected radius is taken as ``box_ratio`` × half the box diagonal (``box_ratio``
+measured on the training instances and kept in the run), and the distance at which the sphere
+has that silhouette follows (:func:`ncf.geometry.zoom.distance_from_sphere`). The query points are
+the voxel centres of the zoom's frustum within ± ``depth_extent`` radii of that distance.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ncf.bop.detections import Detection
+from ncf.config import ZoomConfig
+from ncf.geometry.mesh import bounding_sphere
+from ncf.geometry.zoom import Zoom, distance_from_sphere, zoom_on
+from ncf.runs import Run
+
+
+def box_distance(box: tuple[float, float, float, float], K: np.ndarray, radius: float,
+                 box_ratio: float) -> float:  # fmt: skip
+    """The object's distance (mm) implied by its box [x, y, w, h] (see the module docstring)."""
+    _, _, w, h = box
+    focal = float(np.sqrt(K[0, 0] * K[1, 1]))
+    return distance_from_sphere(box_ratio * np.hypot(w, h) / 2.0, radius, focal)
+
+
+def sphere_box_ratio(box: tuple[float, float, float, float], K: np.ndarray,
+                     centre_cam: np.ndarray, radius: float) -> float:  # fmt: skip
+    """The bounding sphere's projected radius over half the box diagonal for one instance
+    whose sphere centre is at ``centre_cam`` (3,) mm: what ``box_ratio`` is the median of."""
+    distance = float(np.linalg.norm(centre_cam))
+    focal = float(np.sqrt(K[0, 0] * K[1, 1]))
+    projected = focal * radius / np.sqrt(max(distance**2 - radius**2, 1e-9))
+    return float(projected / max(np.hypot(box[2], box[3]) / 2.0, 1e-6))
+
+
+class ZoomPlanner:
+    """Zooms of a run's objects from detections (one per box)."""
+
+    def __init__(self, run: Run, cfg: ZoomConfig) -> None:
+        self.run, self.cfg = run, cfg
+        self.spheres = {i: bounding_sphere(run.load_model(i).vertices) for i in run.obj_ids}
+
+    def zoom(self, K: np.ndarray, box: Detection) -> Zoom:
+        _, radius = self.spheres[box.obj_id]
+        ratio = self.run.objects[box.obj_id].box_ratio
+        distance = box_distance(box.bbox, K, radius, ratio)
+        return zoom_on(K, np.asarray(box.centre), distance, radius, self.cfg.size, self.cfg.fill)
+
+    def warp(self, rgb: np.ndarray, K: np.ndarray, zoom: Zoom) -> np.ndarray:
+        """(S, S, 3) uint8: the zoomed image."""
+        return cv2.warpPerspective(rgb, zoom.homography(K), (zoom.size, zoom.size),
+                                   flags=cv2.INTER_LINEAR)  # fmt: skip
+
+    def step_mm(self, obj_id: int) -> float:
+        """The query voxel edge for ``obj_id``: its diameter / cells."""
+        return 2.0 * self.spheres[obj_id][1] / self.cfg.cells
+
+    def query_points(self, zoom: Zoom, obj_id: int) -> np.ndarray:
+        """(N, 3) zoom-frame query points, mm (see the module docstring)."""
+        return zoom.query_grid(self.cfg.depth_extent, self.step_mm(obj_id))

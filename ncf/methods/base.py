@@ -1,0 +1,167 @@
+"""The contract every method follows, and what methods share.
+
+A :class:`Method` says, for training, how to build its dataset, network and loss and how to
+measure its errors, and, for inference, how to turn a trained network into a
+:class:`ncf.inference.estimate.PoseEstimator`. The training loop, validation, split estimation,
+pictures and the demo use only this contract; ``ncf.methods.registry.METHODS`` names the methods.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from ncf.config import InferenceConfig, ModelConfig, TrainConfig
+from ncf.datasets.examples import InstanceSet
+from ncf.geometry.mesh import coordinate_normalization
+from ncf.geometry.symmetry import symmetry_transforms
+from ncf.inference.estimate import PoseEstimator
+from ncf.models.losses import LossTerms
+from ncf.runs import Run
+
+ErrorsOf = dict[str, list[float]]
+
+
+class Method(Protocol):
+    """One pose estimation method (NCF or a 2D-3D baseline, full-image or zoom mode)."""
+
+    name: str
+    zoom: bool
+    """True: needs a zoom preset (object-centric); False: a full-image preset."""
+
+    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
+                seed: int) -> InstanceSet:  # fmt: skip
+        """The training (or validation) examples of ``split``."""
+        ...
+
+    def prepare(self, model_cfg: ModelConfig, dataset: InstanceSet, cfg: TrainConfig
+                ) -> ModelConfig:  # fmt: skip
+        """The model config the run trains with, given its data (e.g. the depth standardisation
+        of full-image NCF); the dataset is told too."""
+        ...
+
+    def collate(self, items: list[dict]):
+        """A batch of dataset items (a dataclass with ``to(device)``)."""
+        ...
+
+    def network(self, model_cfg: ModelConfig, num_objects: int) -> torch.nn.Module: ...
+
+    def loss(self, net: torch.nn.Module, batch, targets: Targets, model_cfg: ModelConfig,
+             precision: str) -> LossTerms:  # fmt: skip
+        """Forward (bf16 autocast when asked) and the loss in fp32."""
+        ...
+
+    def errors(self, model: torch.nn.Module, batch, targets: Targets, model_cfg: ModelConfig
+               ) -> ErrorsOf:  # fmt: skip
+        """Per example, last stack: ``coord_error_mm`` (symmetry-aware) and the method's second
+        error (``sdf_error_mm`` or ``mask_error``)."""
+        ...
+
+    def estimator(self, model: torch.nn.Module, run: Run, device: torch.device,
+                  config: InferenceConfig, channels_last: bool = True,
+                  ) -> PoseEstimator:  # fmt: skip
+        """The run's network as a pose estimator."""
+        ...
+
+
+class Targets:
+    """Normalised GT object coordinates under every symmetry of each example's object, for
+    batches that mix objects; the symmetry sets are padded to one length by repeating the
+    identity (which leaves the min over symmetries unchanged)."""
+
+    def __init__(self, centres: np.ndarray, halves: np.ndarray,
+                 symmetries: list[tuple[np.ndarray, np.ndarray]], device: torch.device,
+                 ) -> None:  # fmt: skip
+        count = max(len(R) for R, _ in symmetries)
+
+        def pad(a: np.ndarray) -> np.ndarray:
+            return np.concatenate([a, np.repeat(a[:1], count - len(a), axis=0)])
+
+        def tensor(a) -> torch.Tensor:
+            return torch.as_tensor(np.asarray(a), dtype=torch.float32, device=device)
+
+        self.R = tensor(np.stack([pad(R) for R, _ in symmetries]))  # (K, S, 3, 3)
+        self.t = tensor(np.stack([pad(t) for _, t in symmetries]))  # (K, S, 3)
+        self.centre, self.half = tensor(centres), tensor(halves)  # (K, 3)
+
+    @classmethod
+    def of(cls, dataset: InstanceSet, device: torch.device) -> Targets:
+        norms = [coordinate_normalization(o.mesh.vertices) for o in dataset.objects]
+        syms = [symmetry_transforms(o.info) for o in dataset.objects]
+        return cls(np.stack([c for c, _ in norms]), np.stack([h for _, h in norms]), syms, device)
+
+    def symmetric_mm(self, coords_mm: torch.Tensor, obj: torch.Tensor) -> torch.Tensor:
+        """(B, S, N, 3) GT coordinates (mm) under every symmetry: ȳ^S = R_Sᵀ(ȳ − t_S)."""
+        shifted = coords_mm[:, None] - self.t[obj][:, :, None, :]
+        return shifted @ self.R[obj]  # row vectors: (ȳ − t)ᵀ R = (Rᵀ(ȳ − t))ᵀ
+
+    def __call__(self, coords_mm: torch.Tensor, obj: torch.Tensor) -> torch.Tensor:
+        """(B, S, N, 3) normalised targets of coords_mm (B, N, 3) for objects obj (B,)."""
+        sym = self.symmetric_mm(coords_mm, obj)
+        return (sym - self.centre[obj][:, None, None]) / self.half[obj][:, None, None]
+
+    def to_mm(self, coords: torch.Tensor, obj: torch.Tensor) -> torch.Tensor:
+        """(B, N, 3) normalised predictions → mm."""
+        return coords * self.half[obj][:, None] + self.centre[obj][:, None]
+
+
+def coordinate_error(pred_norm: torch.Tensor, coords_mm: torch.Tensor, obj: torch.Tensor,
+                     weight: torch.Tensor, targets: Targets) -> list[float]:  # fmt: skip
+    """Per example: mean ‖ŷ − ȳ^S‖ (mm) over the points with ``weight`` (B, N), for the best
+    symmetry S."""
+    pred_mm = targets.to_mm(pred_norm.float(), obj)
+    dist = (pred_mm[:, None] - targets.symmetric_mm(coords_mm, obj)).norm(dim=-1)  # (B, S, N)
+    per_sym = (dist * weight[:, None]).sum(-1) / weight.sum(-1).clamp_min(1)[:, None]
+    return per_sym.min(dim=1).values.tolist()
+
+
+def autocast(device: torch.device, precision: str):
+    """bf16 autocast on ``device`` when ``precision`` is bf16 (a no-op context otherwise)."""
+    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
+
+
+class NetworkEstimator:
+    """What the estimators of all methods share: the network in eval mode on its device
+    (channels_last on CPU: oneDNN's fast convolution layout), the run, the inference config
+    and each object's coordinate normalisation."""
+
+    def __init__(self, model: torch.nn.Module, run: Run, device: torch.device,
+                 config: InferenceConfig, channels_last: bool = True) -> None:  # fmt: skip
+        # channels_last is off when the model is borrowed from a training loop (validation).
+        self.model = model.eval().to(device)
+        if channels_last:
+            self.model = self.model.to(memory_format=torch.channels_last)
+        self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
+        self.cfg: ModelConfig = run.model
+        self.run, self.device, self.config = run, device, config
+        self.index = {obj_id: k for k, obj_id in enumerate(run.obj_ids)}
+
+    @property
+    def obj_ids(self) -> tuple[int, ...]:
+        return self.run.obj_ids
+
+    def normalization(self, obj_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """(centre (3,), half (3,)) mm of ``obj_id``'s predicted coordinates."""
+        obj = self.run.objects[obj_id]
+        return np.asarray(obj.coord_centre), np.asarray(obj.coord_half)
+
+    def autocast(self):
+        return autocast(self.device, self.config.precision)
+
+    def image_batch(self, image: np.ndarray) -> torch.Tensor:
+        """(1, 3, H, W) on the device in the network's memory format, from (3, H, W)."""
+        tensor = torch.from_numpy(image)[None].to(self.device)
+        return tensor.contiguous(memory_format=self.memory_format)
+
+    def synchronize(self) -> None:
+        """Wait for the device (for honest timings)."""
+        if self.device.type == "cuda":
+            torch.cuda.synchronize()
+
+
+def chunked(fn: Callable[[slice], tuple], count: int, chunk: int) -> list[tuple]:
+    """fn(slice) for consecutive slices of ``count`` items, ``chunk`` at a time."""
+    return [fn(slice(start, min(start + chunk, count))) for start in range(0, count, chunk)]

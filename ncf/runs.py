@@ -1,0 +1,282 @@
+"""The run folder: everything ``ncf train`` writes and everything inference reads.
+
+    RUN/
+      config.json          method, model config, training config, and per object what
+                           inference needs (coordinate normalisation, depth range, model hash)
+      weights.safetensors  the model's weights (metadata: the step)
+      state.safetensors    the training state: model, optimizer and step in one atomic file
+      log.csv, val.csv     training losses and validation errors
+      objects/             a BOP models folder of the run's objects: obj_XXXXXX.ply (copies of
+                           the training models) and models_info.json (diameter, symmetries)
+
+A run folder is self-contained: copied to another machine, it estimates, draws overlays and
+resumes training without its training dataset. Weights and state are safetensors: loading never
+unpickles anything. This module is the only one that knows the layout.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors import safe_open
+from safetensors.torch import load_file, save_file
+
+from ncf.bop import ModelInfo, load_models_info, model_filename, save_models_info
+from ncf.bop.files import atomic_path, write_text
+from ncf.bop.ply import read_ply
+from ncf.config import ModelConfig, model_config_from_dict
+from ncf.errors import DataError
+from ncf.geometry.mesh import Mesh
+
+CONFIG, WEIGHTS, STATE = "config.json", "weights.safetensors", "state.safetensors"
+OBJECTS = "objects"
+FORMAT = 2
+"""config.json's ``format``; runs of earlier versions are refused with a clear message."""
+
+
+def vertices_digest(mesh: Mesh) -> str:
+    """A short hash of a model's vertices (float32, mm): the same model in another dataset has
+    the same digest."""
+    return hashlib.sha256(np.ascontiguousarray(mesh.vertices, np.float32).tobytes()).hexdigest()[
+        :16
+    ]
+
+
+@dataclass(frozen=True)
+class RunObject:
+    """What inference needs of one of a run's objects (mm).
+
+    Attributes:
+        obj_id: the object's id in the training dataset.
+        coord_centre, coord_half: (3,) the network predicts (y − centre) / half.
+        depth_range: (near, far) the camera-Z range of the object in the training images,
+            widened by its radius: the default query range of full-image inference.
+        digest: :func:`vertices_digest` of the training model.
+        box_ratio: the median, over the training instances, of the bounding sphere's projected
+            radius over half the diagonal of the GT box (bbox_obj): a box's diagonal then gives
+            the object's distance (zoom mode).
+    """
+
+    obj_id: int
+    coord_centre: tuple[float, float, float]
+    coord_half: tuple[float, float, float]
+    depth_range: tuple[float, float]
+    digest: str
+    box_ratio: float
+
+
+@dataclass(frozen=True)
+class Run:
+    """A run folder, read (:meth:`read`) or about to be written (:meth:`create`)."""
+
+    path: Path
+    method: str
+    model: ModelConfig
+    train: dict[str, Any]
+    """The resolved training config (``TrainConfig`` as a dict)."""
+    objects: dict[int, RunObject]
+
+    # -- reading ------------------------------------------------------------------------------
+
+    @classmethod
+    def read(cls, path: str | Path) -> Run:
+        """Reads RUN/config.json; DataError naming the file and field when it is not a run."""
+        path = Path(path)
+        config = path / CONFIG
+        if not config.is_file():
+            raise DataError(config, None, "not found (is this a run folder of `ncf train`?)")
+        try:
+            content = json.loads(config.read_text(encoding="utf-8"))
+        except (ValueError, UnicodeDecodeError) as error:
+            raise DataError(config, None, f"not JSON ({error})") from None
+        if not isinstance(content, dict):
+            raise DataError(config, None, "not a run config (expected a JSON object)")
+        if content.get("format") != FORMAT:
+            why = f"format {content.get('format')!r}, this version reads {FORMAT}: retrain"
+            raise DataError(config, "format", why)
+        field = "model"
+        try:
+            model = model_config_from_dict(content["model"])
+            field = "objects"
+            objects = {
+                int(key): RunObject(
+                    obj_id=int(key),
+                    coord_centre=_triple(value["coord_centre"]),
+                    coord_half=_triple(value["coord_half"]),
+                    depth_range=_pair(value["depth_range"]),
+                    digest=str(value["digest"]),
+                    box_ratio=float(value["box_ratio"]),
+                )
+                for key, value in content["objects"].items()
+            }
+            field = "method"
+            method, train = str(content["method"]), dict(content["train"])
+        except (KeyError, TypeError, ValueError, AttributeError) as error:
+            raise DataError(config, field, f"not a run config ({error!r})") from None
+        if not objects:
+            raise DataError(config, "objects", "empty")
+        return cls(path, method, model, train, objects)
+
+    @property
+    def obj_ids(self) -> tuple[int, ...]:
+        return tuple(sorted(self.objects))
+
+    def models_info(self) -> dict[int, ModelInfo]:
+        """The run's objects' models_info (diameter, bounding box, symmetries)."""
+        return load_models_info(self.path / OBJECTS / "models_info.json")
+
+    def model_path(self, obj_id: int) -> Path:
+        return self.path / OBJECTS / model_filename(obj_id)
+
+    def load_model(self, obj_id: int) -> Mesh:
+        """The training model of ``obj_id`` (a copy kept in the run)."""
+        if obj_id not in self.objects:
+            raise DataError(self.path / CONFIG, "objects", f"no obj_id {obj_id} in this run")
+        return read_ply(self.model_path(obj_id))
+
+    def weights(self) -> dict[str, torch.Tensor]:
+        """The model's tensors from weights.safetensors (nothing is unpickled)."""
+        return _load_safetensors(self.path / WEIGHTS, "weights")
+
+    def trained_steps(self) -> int | None:
+        """The step the weights were saved at (their metadata), None if unknown."""
+        try:
+            with safe_open(str(self.path / WEIGHTS), "pt") as f:
+                step = (f.metadata() or {}).get("step")
+        except Exception:  # a missing or foreign file: weights() reports it
+            return None
+        return int(step) if step is not None and str(step).isdigit() else None
+
+    # -- writing ------------------------------------------------------------------------------
+
+    @classmethod
+    def create(
+        cls, path: str | Path, method: str, model: ModelConfig, train: dict[str, Any],
+        objects: dict[int, RunObject], infos: dict[int, ModelInfo],
+        model_files: dict[int, Path],
+    ) -> Run:  # fmt: skip
+        """Writes config.json and the objects folder (models copied, with a texture file next
+        to a model when it has one) and returns the run."""
+        path = Path(path)
+        run = cls(path, method, model, train, objects)
+        folder = path / OBJECTS
+        folder.mkdir(parents=True, exist_ok=True)
+        for obj_id, source in model_files.items():
+            with atomic_path(folder / model_filename(obj_id)) as tmp:
+                shutil.copyfile(source, tmp)
+            texture = read_ply(source).texture_file
+            if texture is not None and texture.is_file():
+                with atomic_path(folder / texture.name) as tmp:
+                    shutil.copyfile(texture, tmp)
+        save_models_info(folder / "models_info.json", infos)
+        run.write_config()
+        return run
+
+    def write_config(self) -> None:
+        content = {
+            "format": FORMAT,
+            "method": self.method,
+            "model": asdict(self.model),
+            "train": self.train,
+            "objects": {str(k): asdict(v) for k, v in sorted(self.objects.items())},
+        }
+        write_text(self.path / CONFIG, json.dumps(content, indent=1, sort_keys=True))
+
+    def save_checkpoint(self, model: torch.nn.Module, optimizer, step: int) -> None:
+        """state.safetensors (step, model and optimizer tensors: all that resuming needs, in
+        one atomic file, so a kill between two writes cannot mix steps), then
+        weights.safetensors (the model alone, for inference), each atomically."""
+        weights = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+        tensors = {"step": torch.tensor(step), **{f"model.{k}": v for k, v in weights.items()}}
+        for index, state in optimizer.state_dict()["state"].items():
+            for name, value in state.items():
+                tensors[f"opt.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous()
+        with atomic_path(self.path / STATE) as tmp:
+            save_file(tensors, str(tmp))
+        with atomic_path(self.path / WEIGHTS) as tmp:
+            save_file(weights, str(tmp), metadata={"step": str(step)})
+
+    def has_checkpoint(self) -> bool:
+        return (self.path / STATE).is_file()
+
+    def load_checkpoint(self, model: torch.nn.Module, optimizer) -> int:
+        """Loads model and optimizer state from state.safetensors; returns the step."""
+        path = self.path / STATE
+        tensors = _load_safetensors(path, "training state")
+        if "step" not in tensors:
+            raise DataError(path, "step", "missing: not a training state of `ncf train`")
+        weights = {k[len("model.") :]: v for k, v in tensors.items() if k.startswith("model.")}
+        load_weights(model, weights, path)
+        state_dict = optimizer.state_dict()
+        state: dict[int, dict] = {}
+        for key, value in tensors.items():
+            if key.startswith("opt."):
+                _, index, name = key.split(".", 2)
+                state.setdefault(int(index), {})[name] = value
+        state_dict["state"] = state
+        try:
+            optimizer.load_state_dict(state_dict)
+        except (ValueError, KeyError, RuntimeError) as error:
+            raise DataError(path, "opt", f"does not match the optimizer ({error})") from None
+        return int(tensors["step"])
+
+    def append_csv(self, name: str, row: dict[str, Any]) -> None:
+        """Appends a row to RUN/NAME (log.csv, val.csv), the header first in a new file."""
+        append_csv(self.path / name, row)
+
+
+def load_weights(model: torch.nn.Module, weights: dict[str, torch.Tensor], path: Path) -> None:
+    """``model.load_state_dict(weights)``, a mismatch reported as one line naming ``path``."""
+    try:
+        model.load_state_dict(weights)
+    except RuntimeError as error:
+        first = str(error).splitlines()[0]
+        raise DataError(path, None, f"does not match the run's config: {first}") from None
+
+
+def append_csv(path: Path, row: dict[str, Any]) -> None:
+    new = not path.is_file()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", encoding="utf-8") as f:
+        if new:
+            f.write(",".join(row) + "\n")
+        f.write(
+            ",".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in row.values()) + "\n"
+        )
+
+
+def read_csv(path: Path) -> list[dict[str, float]]:
+    """The rows of a log.csv / val.csv as numbers ([] when absent)."""
+    if not path.is_file():
+        return []
+    lines = path.read_text(encoding="utf-8").strip().splitlines()
+    if len(lines) < 2:
+        return []
+    keys = lines[0].split(",")
+    return [dict(zip(keys, (float(v) for v in line.split(",")), strict=True)) for line in lines[1:]]
+
+
+def _load_safetensors(path: Path, what: str) -> dict[str, torch.Tensor]:
+    if not path.is_file():
+        raise DataError(path, None, "not found (is this a run folder of `ncf train`?)")
+    try:
+        return load_file(str(path))
+    except Exception as error:  # safetensors raises its own types for foreign files
+        raise DataError(path, None, f"not a safetensors file, so not {what} ({error})") from None
+
+
+def _triple(value) -> tuple[float, float, float]:
+    a, b, c = (float(v) for v in value)
+    return a, b, c
+
+
+def _pair(value) -> tuple[float, float]:
+    a, b = (float(v) for v in value)
+    return a, b
