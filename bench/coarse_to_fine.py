@@ -16,8 +16,8 @@ import argparse
 import numpy as np
 
 from ncf.bop import BopDataset
-from ncf.inference.estimate import InferenceConfig
-from ncf.methods.baseline import load_estimator
+from ncf.config import InferenceConfig
+from ncf.methods.registry import load_estimator
 
 
 def main() -> None:
@@ -41,7 +41,9 @@ def main() -> None:
         rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
         found = {}
         for levels, est in estimators.items():
-            result = est.estimate(rgb, K, near_far, return_correspondences=True)
+            obj_id = est.obj_ids[0]
+            result = est.estimate(rgb, K, obj_id, depth_range=near_far,
+                                  return_correspondences=True)[0]  # fmt: skip
             corr = result.correspondences
             found[levels] = (set(map(tuple, np.round(corr.pts_cam, 2))), result.num_queries,
                              result.timings["field"])  # fmt: skip

@@ -21,33 +21,32 @@ import json
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 import torch
-from _common import matmul_rate
+from _common import matmul_rate, planted_run
 
-from ncf.config import preset
+from ncf.config import InferenceConfig, preset
 from ncf.datasets.queries import PosedModel
-from ncf.inference.estimate import InferenceConfig, PoseEstimator
-from ncf.models.field import NCF
-from ncf.models.info import model_info
+from ncf.methods.ncf import NcfEstimator
+from ncf.methods.registry import load_estimator
+from ncf.models.info import network_size
 from ncf.synth.objects import builtin_objects
 
 K = np.array([[572.4114, 0.0, 325.2611], [0.0, 573.57043, 242.04899], [0.0, 0.0, 1.0]])
 WIDTH, HEIGHT, DEPTH_RANGE = 640, 480, (346.0, 1500.0)
 
 
-class PlantedEstimator(PoseEstimator):
+class PlantedEstimator(NcfEstimator):
     """The real network's cost, the pebble's exact SDF and coordinates."""
 
-    def __init__(self, *args, posed: PosedModel, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.posed = posed
-        self.plant_seconds = 0.0
+    posed: PosedModel
+    plant_seconds = 0.0
 
-    def field(self, maps, pts_cam):
-        _, _, inside = super().field(maps, pts_cam)
+    def field(self, maps, pts_cam, obj_id):
+        _, _, inside = super().field(maps, pts_cam, obj_id)
         began = time.perf_counter()
         sdf = self.posed.sdf_ray(pts_cam.astype(np.float64)).astype(np.float32)
         coords = (pts_cam - self.posed.t) @ self.posed.R
@@ -56,21 +55,19 @@ class PlantedEstimator(PoseEstimator):
 
 
 def run_one(name: str, precision: str, levels: int, repeats: int) -> dict:
-    cfg = preset(name)
-    torch.manual_seed(0)
     obj = builtin_objects()[1]
-    R = np.eye(3)
-    posed = PosedModel(obj.mesh, R, np.array([30.0, -20.0, 700.0]))
+    posed = PosedModel(obj.mesh, np.eye(3), np.array([30.0, -20.0, 700.0]))
     config = InferenceConfig(levels=levels, precision=precision)
-    half = obj.mesh.vertices.max(0) - obj.mesh.vertices.min(0)
-    estimator = PlantedEstimator(NCF(cfg), 1, np.zeros(3), half / 2, torch.device("cpu"), config,
-                                 posed=posed)  # fmt: skip
+    with tempfile.TemporaryDirectory() as folder:
+        loaded = load_estimator(planted_run(folder, name).path, device="cpu", config=config)
+    estimator = PlantedEstimator(loaded.model, loaded.run, loaded.device, config)
+    estimator.posed = posed
     rgb = np.random.default_rng(0).integers(0, 255, (HEIGHT, WIDTH, 3), dtype=np.uint8)
-    estimator.estimate(rgb, K, DEPTH_RANGE)  # warm-up
+    estimator.estimate(rgb, K, 1, depth_range=DEPTH_RANGE)  # warm-up
     rows = []
     for _ in range(repeats):
         estimator.plant_seconds = 0.0
-        result = estimator.estimate(rgb, K, DEPTH_RANGE)
+        (result,) = estimator.estimate(rgb, K, 1, depth_range=DEPTH_RANGE)
         timings = dict(result.timings)
         timings["field"] -= estimator.plant_seconds
         timings["total"] -= estimator.plant_seconds
@@ -106,7 +103,7 @@ def main() -> None:
     widths = (6, 5, 7, 9, 9, 7, 7, 8, 14, 8, 9)
     print(" ".join(f"{h:>{w}}" for h, w in zip(header, widths, strict=True)))
     for name in args.presets:
-        gflops_per_point = model_info(preset(name)).field_gflops_per_1k_points / 1000
+        gflops_per_point = network_size(preset(name)).field_gflops_per_1k_points / 1000
         for precision in ("fp32", "bf16"):
             for levels in (0, args.levels):
                 command = [sys.executable, __file__, "--one", name, precision, str(levels),

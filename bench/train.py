@@ -1,17 +1,15 @@
-"""Training speed per preset and precision, against the machine's matmul rate in the same run.
+"""Training throughput per preset and precision, against the machine's matmul rate in the same run.
 
-For each preset (tiny, small, paper) and precision (fp32, bf16 autocast): the median time of a
-training step (forward of all stacks, the loss, backward, RMSProp) on a batch of 4 reference
-images with the paper's 5,000 query points each; the FLOPs of one step counted by torch's FLOP
-counter; and the achieved FLOP rate as a share of a large square matmul's rate in that
-precision, measured here first. The step runs on random inputs; with ``--data`` the script also
-times the preparation of one training example from that BOP dataset (read, remap, augment,
-query points and their ray SDFs for NCF; pixels, mask and ray-cast coordinates for the
-baseline) and prints a batch's worth of it as a share of the model step: that is what a
-DataLoader worker must keep up with.
+For each preset and precision (fp32, bf16 autocast): the median time of a training step (data
+preparation of the batch, forward of all stacks, the loss, backward, Adam) on real examples of a
+BOP split (each method's own dataset: full-image examples, or zoom examples with cached query
+points), the training views per second that gives on this many threads, the FLOPs of the model
+step (torch's FLOP counter) and its FLOP rate as a share of a large square matmul's rate in that
+precision, measured here first; and the data preparation's share of the step — what a DataLoader
+worker must keep up with.
 
-    .venv/bin/python bench/train.py [--presets tiny small paper] [--steps 3] [--device cpu]
-        [--data DATASET --split train_synth --obj-id 1]
+    OMP_NUM_THREADS=1 .venv/bin/python bench/train.py --data outputs/demo_training/data \\
+        [--presets tiny zoom] [--batch 4 16] [--steps 5] [--obj-ids 1]
 """
 
 from __future__ import annotations
@@ -24,94 +22,77 @@ import torch
 from _common import matmul_rate
 from torch.utils.flop_counter import FlopCounterMode
 
-from ncf.config import preset
-from ncf.models.field import NCF
-from ncf.models.losses import ncf_loss, symmetric_targets
+from ncf.config import TrainConfig, preset
+from ncf.methods.base import Targets
+from ncf.methods.registry import method_of
 
 
-def step_fn(name: str, precision: str, device: str, batch: int = 4, points: int = 5000):
-    cfg = preset(name)
-    model = NCF(cfg).to(device)
-    optimizer = torch.optim.RMSprop(model.parameters(), lr=1e-4)
-    image = torch.rand(batch, 3, cfg.camera.height, cfg.camera.width, device=device) * 2 - 1
-    pts = torch.randn(batch, points, 3, device=device) * 40 + torch.tensor(
-        [0.0, 0, 700], device=device
-    )
-    sdf = torch.randn(batch, points, device=device) * 5
-    eye, zero = torch.eye(3, device=device)[None], torch.zeros(1, 3, device=device)
-    coords = symmetric_targets(torch.rand(batch, points, 3, device=device) - 0.5, eye, zero)
+def measure(name: str, precision: str, batch: int, data: str, split: str, obj_ids, steps: int,
+            device: str = "cpu") -> dict:  # fmt: skip
+    """Median seconds of data preparation and of the model step for one batch."""
+    cfg = TrainConfig(data, split, obj_ids, "", preset=name, batch_size=batch)
+    model_cfg = preset(name)
+    method = method_of("ncf", model_cfg)
+    dataset = method.dataset(cfg, split, model_cfg, True, 0)
+    model_cfg = method.prepare(model_cfg, dataset, cfg)
+    model = method.network(model_cfg, len(dataset.objects)).to(device)
+    optimizer = torch.optim.Adam(model.parameters(), lr=1e-4)
+    targets = Targets.of(dataset, torch.device(device))
+    rng = np.random.default_rng(0)
 
-    def step() -> None:
+    def prepare():
+        return method.collate([dataset[(0, int(i))] for i in rng.integers(0, len(dataset), batch)])
+
+    def step(items) -> None:
         optimizer.zero_grad(set_to_none=True)
-        with torch.autocast(device, dtype=torch.bfloat16, enabled=precision == "bf16"):
-            outputs = model(image, pts)
-        for out in outputs:
-            out.sdf, out.coords = out.sdf.float(), out.coords.float()
-        ncf_loss(outputs, sdf, coords, cfg.loss).total.backward()
+        method.loss(model, items.to(device), targets, model_cfg, precision).total.backward()
         optimizer.step()
-        if device == "cuda":
-            torch.cuda.synchronize()
 
-    return step
-
-
-def data_seconds(name: str, method: str, data: str, split: str, obj_id: int, count: int = 20):
-    """Median seconds to prepare one training example (one process, one thread)."""
-    from ncf.config import SampleConfig
-    from ncf.methods.registry import METHODS
-
-    dataset = METHODS[method].dataset(data, split, obj_id, preset(name), SampleConfig(), True, 0)
-    dataset[0]  # the first item pays for imports and caches
-    times = []
-    for index in range(1, min(count, len(dataset) - 1) + 1):
+    step(prepare())  # warm-up
+    with FlopCounterMode(display=False) as counter:
+        step(prepare())
+    data_times, step_times = [], []
+    for _ in range(steps):
         start = time.perf_counter()
-        dataset[index]
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
+        items = prepare()
+        data_times.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        step(items)
+        step_times.append(time.perf_counter() - start)
+    return {"data": float(np.median(data_times)), "step": float(np.median(step_times)),
+            "gflop": counter.get_total_flops() / 1e9}  # fmt: skip
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--presets", nargs="+", default=["tiny", "small", "paper"])
-    parser.add_argument("--steps", type=int, default=3, help="timed steps per configuration")
-    parser.add_argument("--device", default="cpu")
-    parser.add_argument("--data", help="a BOP dataset to time the data preparation on")
+    parser.add_argument("--data", required=True, help="a BOP dataset with the split")
     parser.add_argument("--split", default="train_synth")
-    parser.add_argument("--obj-id", type=int, default=1)
+    parser.add_argument("--obj-ids", default="1")
+    parser.add_argument("--presets", nargs="+", default=["tiny", "small", "zoom", "zoom-large"])
+    parser.add_argument("--batch", nargs="+", type=int, default=[4, 16])
+    parser.add_argument("--steps", type=int, default=5, help="timed steps per configuration")
+    parser.add_argument("--device", default="cpu")
     args = parser.parse_args()
+    obj_ids = tuple(int(v) for v in args.obj_ids.split(","))
     ceilings = {p: matmul_rate(torch.float32 if p == "fp32" else torch.bfloat16, args.device)
                 for p in ("fp32", "bf16")}  # fmt: skip
-    print(
-        f"torch {torch.__version__}, {torch.get_num_threads()} threads, {args.device}; "
-        f"2048² matmul: fp32 {ceilings['fp32']:.0f} GFLOP/s, bf16 {ceilings['bf16']:.0f} GFLOP/s"
-    )
-    print(f"{'preset':>7} {'precision':>9} {'s/step':>8} {'images/s':>9} {'GFLOP/step':>11} "
-          f"{'GFLOP/s':>8} {'of matmul':>10}")  # fmt: skip
-    steps = {}
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {args.device}; "
+          f"2048² matmul: fp32 {ceilings['fp32']:.0f} GFLOP/s, bf16 {ceilings['bf16']:.0f} "
+          f"GFLOP/s; {args.data} {args.split}, objects {args.obj_ids}")  # fmt: skip
+    head = ("preset", "prec", "batch", "data s", "step s", "views/s", "GFLOP/step", "of matmul",
+            "data share")  # fmt: skip
+    print(" ".join(f"{h:>10}" for h in head))
     for name in args.presets:
         for precision in ("fp32", "bf16"):
-            step = step_fn(name, precision, args.device)
-            with FlopCounterMode(display=False) as counter:
-                step()
-            flops = counter.get_total_flops() / 1e9
-            times = []
-            for _ in range(args.steps):
-                start = time.perf_counter()
-                step()
-                times.append(time.perf_counter() - start)
-            seconds = float(np.median(times))
-            rate = flops / seconds
-            print(f"{name:>7} {precision:>9} {seconds:>8.3f} {4 / seconds:>9.2f} {flops:>11.1f} "
-                  f"{rate:>8.0f} {rate / ceilings[precision]:>9.0%}")  # fmt: skip
-            steps[name, precision] = seconds
-    if args.data:
-        print(f"\ndata preparation on {args.data} ({args.split}, obj {args.obj_id}), one thread:")
-        print(f"{'preset':>7} {'method':>8} {'s/example':>10} {'batch of 4 / bf16 step':>23}")
-        for name in args.presets:
-            for method in ("ncf", "bl-full"):
-                seconds = data_seconds(name, method, args.data, args.split, args.obj_id)
-                share = 4 * seconds / steps[name, "bf16"]
-                print(f"{name:>7} {method:>8} {seconds:>10.4f} {share:>22.1f}×")
+            for batch in args.batch:
+                r = measure(name, precision, batch, args.data, args.split, obj_ids, args.steps,
+                            args.device)  # fmt: skip
+                views = batch / (r["data"] + r["step"])
+                rate = r["gflop"] / r["step"] / ceilings[precision]
+                share = r["data"] / (r["data"] + r["step"])
+                print(f"{name:>10} {precision:>10} {batch:>10} {r['data']:>10.3f} "
+                      f"{r['step']:>10.3f} {views:>10.1f} {r['gflop']:>10.1f} {rate:>10.0%} "
+                      f"{share:>10.0%}", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -17,26 +17,28 @@ import argparse
 import numpy as np
 import torch
 
-from ncf.config import SampleConfig
-from ncf.inference.estimate import PoseEstimator
-from ncf.methods.registry import METHODS
+from ncf.config import TrainConfig
+from ncf.methods.base import Targets
+from ncf.methods.registry import load_estimator, method_of
 
 
-def split_errors(estimator: PoseEstimator, dataset: str, split: str, examples: int) -> str:
-    data = METHODS["ncf"].dataset(dataset, split, estimator.obj_id, estimator.cfg,
-                                  SampleConfig(), False, 1)  # fmt: skip
-    predicted, truth = [], []
-    for index in range(min(examples, len(data))):
-        item = data[index]
-        near = np.abs(item["sdf"]) < estimator.cfg.loss.sdf_clamp
-        with torch.inference_mode():
-            maps = estimator.model.encoder(torch.from_numpy(item["image"])[None])[-1]
-        predicted.append(estimator.field(maps, item["pts_cam"][near])[1])
-        truth.append(item["coords_mm"][near])
-    p, t = np.concatenate(predicted), np.concatenate(truth)
-    error = np.linalg.norm(p - t, axis=1).mean()
-    corr = ", ".join(f"{np.corrcoef(p[:, k], t[:, k])[0, 1]:.2f}" for k in range(3))
-    return f"{split}: {len(predicted)} instances, coordinate error {error:.1f} mm, corr {corr}"
+def split_errors(run: str, dataset: str, split: str, examples: int) -> str:
+    """The run's mean errors (coordinates, SDF or mask) on the first examples of ``split``."""
+    estimator = load_estimator(run, device="cpu")
+    model_cfg = estimator.run.model
+    method = method_of(estimator.run.method, model_cfg)
+    cfg = TrainConfig(dataset, split, estimator.obj_ids, "")
+    data = method.dataset(cfg, split, model_cfg, False, 1)
+    targets = Targets.of(data, torch.device("cpu"))
+    model = estimator.model.to(memory_format=torch.contiguous_format)
+    errors: dict[str, list[float]] = {}
+    count = min(examples, len(data))
+    for start in range(0, count, 8):
+        batch = method.collate([data[(0, i)] for i in range(start, min(start + 8, count))])
+        for name, values in method.errors(model, batch, targets, model_cfg).items():
+            errors.setdefault(name, []).extend(values)
+    summary = ", ".join(f"{k} {np.mean(v):.2f}" for k, v in errors.items())
+    return f"{split}: {count} instances, {summary}"
 
 
 def main() -> None:
@@ -46,9 +48,8 @@ def main() -> None:
     parser.add_argument("--splits", nargs="+", default=["train_synth", "val_synth"])
     parser.add_argument("--examples", type=int, default=16)
     args = parser.parse_args()
-    estimator = PoseEstimator.load(args.run)
     for split in args.splits:
-        print(split_errors(estimator, args.dataset, split, args.examples), flush=True)
+        print(split_errors(args.run, args.dataset, split, args.examples), flush=True)
 
 
 if __name__ == "__main__":

@@ -2,9 +2,10 @@
 
 A diagnostic for the training: N examples of one object (no augmentation, fixed query points),
 Adam, batches cycling over them; prints the coordinate and SDF errors on those same examples
-(`ncf.training.loop.validate`) four times. With the tiny preset on the demo's pebble renders we measured
-8 images → 10.5 mm after 200 steps, 16 → 14.1 mm after 400, 64 → 22.8 mm after 400 (23.2 mm
-with ``--camera-of small``, the object twice as large), against ≈ 31 mm for predicting the
+(`ncf.training.validation.validate`) four times. With the tiny preset on the demo's pebble
+renders we measured 8 images → 10.5 mm after 200 steps, 16 → 14.1 mm after 400, 64 → 22.8 mm
+after 400 (23.2 mm with ``--camera-of small``, the object twice as large), against ≈ 31 mm for
+predicting the
 object's centre.
 
     .venv/bin/python experiments/memorization.py --dataset outputs/demo_training/data \\
@@ -18,9 +19,11 @@ import dataclasses
 
 import torch
 
-from ncf.config import preset
-from ncf.methods.registry import METHODS
-from ncf.training.loop import TrainConfig, _Targets, standardized_depth, validate
+from ncf.config import TrainConfig, preset
+from ncf.methods.base import Targets
+from ncf.methods.registry import method_of
+from ncf.runs import Run
+from ncf.training.validation import validate
 
 
 def main() -> None:
@@ -39,17 +42,17 @@ def main() -> None:
     )
     args = parser.parse_args()
     torch.manual_seed(0)
-    method = METHODS["ncf"]
     cfg = preset(args.preset)
+    method = method_of("ncf", cfg)
     if args.camera_of:
         cfg = dataclasses.replace(cfg, camera=preset(args.camera_of).camera)
-    run = TrainConfig(dataset=args.dataset, split=args.split, obj_id=args.obj_id, out="",
+    run = TrainConfig(dataset=args.dataset, split=args.split, obj_ids=(args.obj_id,), out="",
                       val_examples=args.images, val_poses=0)  # fmt: skip
-    data = method.dataset(args.dataset, args.split, args.obj_id, cfg, run.samples, False, 1)
-    cfg = standardized_depth(cfg, data)
-    data.model_cfg = cfg
-    model = method.model(cfg)
-    targets = _Targets(data, torch.device("cpu"))
+    data = method.dataset(run, args.split, cfg, False, 1)
+    cfg = method.prepare(cfg, data, run)
+    model = method.network(cfg, 1)
+    targets = Targets.of(data, torch.device("cpu"))
+    folder = Run("", "ncf", cfg, {}, {})
     items = [data[(0, i)] for i in range(args.images)]
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     for step in range(args.steps):
@@ -59,7 +62,8 @@ def main() -> None:
         method.loss(model, batch, targets, cfg, "fp32").total.backward()
         optimizer.step()
         if (step + 1) % max(args.steps // 4, 1) == 0:
-            errors = validate(model, method, data, targets, cfg, run, torch.device("cpu"))
+            errors = validate(model, method, data, folder, targets, cfg, run,
+                              torch.device("cpu"))  # fmt: skip
             print(f"{args.images} images, step {step + 1}: " + ", ".join(
                 f"{k} {v:.2f}" for k, v in errors.items()), flush=True)  # fmt: skip
 

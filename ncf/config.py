@@ -19,7 +19,7 @@ INLIER_THRESHOLD_PX = 4.0
 MethodName = Literal["ncf", "bl-full", "bl-visib"]
 """ncf, or the paper's 2D-3D baselines: BL-full (learns the full silhouette) and BL-visib (the
 visible part)."""
-PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-tiny"]
+PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-96", "zoom-tiny"]
 Precision = Literal["fp32", "bf16"]
 Device = Literal["auto", "cpu", "cuda"]
 OptimizerName = Literal["rmsprop", "adam", "adamw"]
@@ -179,6 +179,15 @@ PRESETS: dict[str, ModelConfig] = {
     ),
     "zoom": ModelConfig(
         encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)), zoom=ZoomConfig()
+    ),
+    "zoom-large": ModelConfig(
+        encoder=EncoderConfig(stem_channels=32, channels=128, stacks=1, depth=2, norm_groups=16),
+        field=FieldConfig(hidden=(256, 128, 64, 64)),
+        zoom=ZoomConfig(),
+    ),
+    "zoom-96": ModelConfig(
+        encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)),
+        zoom=ZoomConfig(size=96),
     ),
     "zoom-tiny": ModelConfig(
         encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),

@@ -50,13 +50,13 @@ def lmo_root() -> Path:
 def tiny_run(toy_root, tmp_path_factory) -> Path:
     """A tiny-preset run trained briefly on the toy dataset's object 1 (a box): enough to have
     a real run folder, not a good model."""
-    from ncf.config import SampleConfig
-    from ncf.config import TrainConfig
+    from ncf.config import SampleConfig, TrainConfig
     from ncf.training.loop import train
 
     out = tmp_path_factory.mktemp("runs") / "tiny"
     samples = SampleConfig(near_surface=600, in_sphere=100, in_frustum=100, inside=150, outside=150)
-    train(TrainConfig(dataset=str(toy_root), split="test", obj_ids=(1,), out=str(out), preset="tiny",
+    train(TrainConfig(dataset=str(toy_root), split="test", obj_ids=(1,), out=str(out),
+                      preset="tiny",
                       steps=20, batch_size=2, lr=1e-3, optimizer="adam", checkpoint_every=20,
                       samples=samples, augment=False))  # fmt: skip
     return out
@@ -65,12 +65,12 @@ def tiny_run(toy_root, tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def tiny_baseline_run(toy_root, tmp_path_factory) -> Path:
     """A briefly trained tiny BL-visib run on the toy dataset's object 1."""
-    from ncf.config import SampleConfig
-    from ncf.config import TrainConfig
+    from ncf.config import SampleConfig, TrainConfig
     from ncf.training.loop import train
 
     out = tmp_path_factory.mktemp("runs") / "tiny_bl"
-    train(TrainConfig(dataset=str(toy_root), split="test", obj_ids=(1,), out=str(out), preset="tiny",
+    train(TrainConfig(dataset=str(toy_root), split="test", obj_ids=(1,), out=str(out),
+                      preset="tiny",
                       method="bl-visib", steps=20, batch_size=2, lr=1e-3, optimizer="adam",
                       checkpoint_every=20, augment=False,
                       samples=SampleConfig(mask_pixels=300, other_pixels=300)))  # fmt: skip

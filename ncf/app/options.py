@@ -71,17 +71,31 @@ def _is_pair(kind: Any) -> bool:
     return get_origin(kind) is tuple and len(get_args(kind)) == 2 and ... not in get_args(kind)
 
 
-def config_options(cls: type, skip: tuple[str, ...] = ()) -> list[inspect.Parameter]:
-    """Keyword parameters (typer options) for the simple fields of dataclass ``cls``."""
+NESTED = "__"
+"""A nested config's field ``samples.inside`` is the parameter ``samples__inside``, the option
+``--samples-inside``."""
+
+
+def config_options(cls: type, skip: tuple[str, ...] = (), prefix: str = "",
+                   defaults: Any = None) -> list[inspect.Parameter]:  # fmt: skip
+    """Keyword parameters (typer options) for the fields of dataclass ``cls`` (nested config
+    dataclasses too, their options prefixed by the field's name)."""
     hints = typing.get_type_hints(cls)
     docs = field_docs(cls)
     params = []
     for f in dataclasses.fields(cls):
         kind, optional = _plain(hints[f.name])
-        if f.name in skip or dataclasses.is_dataclass(kind):
+        if f.name in skip:
             continue
+        if dataclasses.is_dataclass(kind):
+            inner = kind() if defaults is None else getattr(defaults, f.name)
+            params += config_options(kind, prefix=f"{prefix}{f.name}{NESTED}", defaults=inner)
+            continue
+        name = prefix + f.name
         required = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
         default = ... if required else f.default
+        if defaults is not None:
+            required, default = False, getattr(defaults, f.name)
         help_text = docs.get(f.name, "")
         if get_origin(kind) is Literal:
             annotation, metavar = kind, "|".join(get_args(kind))
@@ -99,10 +113,10 @@ def config_options(cls: type, skip: tuple[str, ...] = ()) -> list[inspect.Parame
             continue
         if optional:
             annotation = annotation | None
-        option = typer.Option(_option(f.name), *ALIASES.get(f.name, ()), help=help_text,
+        option = typer.Option(_option(name), *ALIASES.get(name, ()), help=help_text,
                               metavar=metavar, show_default=not required)  # fmt: skip
         annotated = Annotated[annotation, option]
-        params.append(inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=default,
+        params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default,
                                         annotation=annotated))  # fmt: skip
     return params
 
@@ -136,7 +150,7 @@ DISTANCE_PAIRS = {"depth_range"}
 
 
 def _option(name: str) -> str:
-    return "--" + name.replace("_", "-")
+    return "--" + name.replace(NESTED, "-").replace("_", "-")
 
 
 def check_number(name: str, value: float) -> None:
@@ -167,19 +181,25 @@ def parse_ids(name: str, text: str) -> tuple[int, ...]:
     return ids
 
 
-def build(cls: type, values: dict[str, Any], **fixed: Any) -> Any:
+def build(cls: type, values: dict[str, Any], prefix: str = "", **fixed: Any) -> Any:
     """The dataclass ``cls`` from parsed option ``values`` (and ``fixed`` fields), numbers
-    checked (:func:`check_number`), id lists parsed."""
+    checked (:func:`check_number`), id lists and pairs parsed, nested configs built."""
     hints = typing.get_type_hints(cls)
     kwargs = dict(fixed)
     for f in dataclasses.fields(cls):
-        if f.name not in values:
+        kind = _plain(hints[f.name])[0]
+        if f.name not in fixed and dataclasses.is_dataclass(kind):
+            inner = f"{prefix}{f.name}{NESTED}"
+            if any(key.startswith(inner) for key in values):
+                kwargs[f.name] = build(kind, values, inner)
             continue
-        value, kind = values[f.name], _plain(hints[f.name])[0]
+        if prefix + f.name not in values:
+            continue
+        value = values[prefix + f.name]
         if _is_int_tuple(kind) and value is not None:
-            value = parse_ids(f.name, value)
+            value = parse_ids(prefix + f.name, value)
         elif _is_pair(kind) and value is not None:
-            value = parse_pair(f.name, value, kind)
+            value = parse_pair(prefix + f.name, value, kind)
         elif value is not None:
             check_number(f.name, value)
         kwargs[f.name] = value
@@ -192,8 +212,9 @@ def with_options(*groups: list[inspect.Parameter]) -> Callable[[Callable], Calla
 
     def decorate(fn: Callable) -> Callable:
         hints = typing.get_type_hints(fn, include_extras=True)  # postponed annotations resolved
+        parameters = inspect.signature(fn).parameters.values()
         own = [p.replace(annotation=hints.get(p.name, p.annotation))
-               for p in inspect.signature(fn).parameters.values() if p.kind != p.VAR_KEYWORD]  # fmt: skip
+               for p in parameters if p.kind != p.VAR_KEYWORD]  # fmt: skip
         seen = {p.name for p in own}
         extra = [p for group in groups for p in group if p.name not in seen]
         fn.__signature__ = inspect.Signature([*own, *extra])  # type: ignore[attr-defined]

@@ -34,6 +34,9 @@ from ncf.training.validation import validate
 
 @dataclass
 class StepLog:
+    """One step: the losses (mean over processes) and the seconds of training so far (this
+    run's earlier calls included, validation excluded)."""
+
     step: int
     loss: float
     coords: float
@@ -195,7 +198,9 @@ def train(
             and rank == 0
             and (log.step % cfg.val_every == 0 or log.step == cfg.steps)
         ):
+            mark = time.perf_counter()
             errors = validate(model, method, validation, run, targets, model_cfg, cfg, device)
+            began += time.perf_counter() - mark  # seconds count training only
             row = {"step": log.step, "views": log.step * cfg.batch_size * world,
                    "seconds": round(log.seconds, 1), **errors}  # fmt: skip
             run.append_csv("val.csv", row)

@@ -117,8 +117,8 @@ def test_camera_roll_turns_the_image_and_the_pose_together(toy_root, method):
     """The GT silhouette rendered at the rolled pose covers the mask file warped like the
     image; the 3D targets are the rolled pose's."""
     from ncf.bop.images import read_mask
-    from ncf.geometry.reference import reference_K
     from ncf.config import TrainConfig
+    from ncf.geometry.reference import reference_K
     from ncf.methods.registry import method_of
     from ncf.render.raycast import raycast
 

@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from ncf.bop import BopDataset
-from ncf.errors import DataError
 from ncf.config import InferenceConfig
+from ncf.errors import DataError
 from ncf.methods.registry import load_estimator
 
 
