@@ -16,10 +16,11 @@ INLIER_THRESHOLD_MM = 20.0
 INLIER_THRESHOLD_PX = 4.0
 """The paper's inlier reprojection error of PnP-RANSAC (baselines), pixels."""
 
-MethodName = Literal["ncf", "bl-full", "bl-visib"]
-"""ncf, or the paper's 2D-3D baselines: BL-full (learns the full silhouette) and BL-visib (the
-visible part)."""
-PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-96", "zoom-tiny"]
+MethodName = Literal["ncf", "bl-full", "bl-visib", "detector"]
+"""ncf, the paper's 2D-3D baselines BL-full (learns the full silhouette) and BL-visib (the
+visible part), or the 2D detector that zoom-mode methods look through (detector presets)."""
+PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-96", "zoom-tiny",
+                     "detector", "detector-tiny"]  # fmt: skip
 Precision = Literal["fp32", "bf16"]
 Device = Literal["auto", "cpu", "cuda"]
 OptimizerName = Literal["rmsprop", "adam", "adamw"]
@@ -146,6 +147,23 @@ class ZoomSampleConfig:
 
 
 @dataclass(frozen=True)
+class DetectorConfig:
+    """The 2D detection stage (CenterNet-like, one network for all objects of a dataset): per
+    object a heatmap of box centres, and each box's size and centre offset, at stride 4."""
+
+    width: int = 192
+    height: int = 144
+    """The network's input: the image scaled (aspect kept, padded) to width × height
+    (multiples of 4 · 2^depth of the encoder)."""
+    score_threshold: float = 0.3
+    """Peaks of the heatmap below this score are not detections."""
+    max_per_object: int = 4
+    """At most this many detections per object and image."""
+    sigma: float = 0.12
+    """The target heatmap's Gaussian: sigma = this × the box diagonal (and ≥ one cell)."""
+
+
+@dataclass(frozen=True)
 class ModelConfig:
     encoder: EncoderConfig = dataclasses.field(default_factory=EncoderConfig)
     field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
@@ -154,12 +172,16 @@ class ModelConfig:
     loss: LossConfig = dataclasses.field(default_factory=LossConfig)
     zoom: ZoomConfig | None = None
     """None: full-image mode (the paper's); else object-centric zoom mode."""
+    detector: DetectorConfig | None = None
+    """Set for the detection stage's network (the detector presets)."""
 
     @property
     def image_size(self) -> tuple[int, int]:
         """(width, height) of the network's input image: the zoom's or the reference camera's."""
         if self.zoom is not None:
             return self.zoom.size, self.zoom.size
+        if self.detector is not None:
+            return self.detector.width, self.detector.height
         return self.camera.width, self.camera.height
 
 
@@ -189,6 +211,11 @@ PRESETS: dict[str, ModelConfig] = {
         encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)),
         zoom=ZoomConfig(size=96),
     ),
+    "detector": ModelConfig(encoder=_ZOOM_ENCODER, detector=DetectorConfig()),
+    "detector-tiny": ModelConfig(
+        encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),
+        detector=DetectorConfig(width=96, height=72),
+    ),
     "zoom-tiny": ModelConfig(
         encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),
         field=FieldConfig(hidden=(64, 64, 32, 32)),
@@ -210,13 +237,14 @@ def model_config_from_dict(content: dict) -> ModelConfig:
     field = dict(content.get("field", {}))
     if "hidden" in field:
         field["hidden"] = tuple(field["hidden"])
-    zoom = content.get("zoom")
+    zoom, detector = content.get("zoom"), content.get("detector")
     return ModelConfig(
         encoder=EncoderConfig(**content.get("encoder", {})),
         field=FieldConfig(**field),
         camera=CameraConfig(**content.get("camera", {})),
         loss=LossConfig(**content.get("loss", {})),
         zoom=None if zoom is None else ZoomConfig(**zoom),
+        detector=None if detector is None else DetectorConfig(**detector),
     )
 
 

@@ -6,18 +6,30 @@ Bad input gives one line on stderr naming the file or option and the field, and 
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from ncf import __version__
-from ncf.app.options import build, config_options, parse_pair, with_options
+from ncf.app import arguments
+from ncf.app.arguments import (
+    Box,
+    DatasetOption,
+    DepthRange,
+    Detections,
+    Folder,
+    Image,
+    Intrinsics,
+    ObjId,
+    Runs,
+    Split,
+    Version,
+    fail,
+    reports_bad_input,
+)
+from ncf.app.options import build, config_options, with_options
 from ncf.app.progress import Progress
-from ncf.config import InferenceConfig, TrainConfig
-from ncf.errors import DataError
+from ncf.config import Device, InferenceConfig, TrainConfig
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob
 
@@ -29,66 +41,9 @@ app = typer.Typer(
 )
 
 
-def _version(value: bool) -> None:
-    if value:
-        typer.echo(f"ncf {__version__}")
-        raise typer.Exit()
-
-
 @app.callback()
-def main_options(
-    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
-                                          help="Print the version and exit.")] = False,
-) -> None:  # fmt: skip
+def main_options(version: Version = False) -> None:
     """Neural Correspondence Field: 6DoF object pose from one RGB image, BOP datasets."""
-
-
-def _fail(message: str) -> typer.Exit:
-    typer.echo(f"error: {message}", err=True)
-    return typer.Exit(code=2)
-
-
-def reports_bad_input(command: Callable) -> Callable:
-    """Turns DataError into a one-line message on stderr and exit code 2 (no traceback)."""
-
-    @functools.wraps(command)
-    def wrapper(*args, **kwargs):
-        try:
-            return command(*args, **kwargs)
-        except DataError as err:
-            raise _fail(str(err)) from None
-
-    return wrapper
-
-
-def _intrinsics(text: str):
-    import numpy as np
-
-    values = [v for v in text.split(",")]
-    try:
-        fx, fy, cx, cy = (float(v) for v in values)
-    except ValueError:
-        raise DataError("--K", None, f"expected fx,fy,cx,cy, got {text!r}") from None
-    if not all(np.isfinite([fx, fy, cx, cy])) or fx <= 0 or fy <= 0:
-        raise DataError("--K", None, f"need finite numbers and positive focal lengths: {text!r}")
-    return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
-
-
-def _depth_range(text: str | None):
-    return None if text is None else parse_pair("depth_range", text, tuple[float, float])
-
-
-Folder = Annotated[Path, typer.Argument(help="BOP dataset folder.", metavar="DATASET")]
-DepthRange = Annotated[str | None, typer.Option(
-    help="NEAR,FAR camera Z to search, mm (default: the run's training range).",
-    metavar="NEAR,FAR")]  # fmt: skip
-ObjId = Annotated[int | None, typer.Option(help="The object (default: the run's first).")]
-Image = Annotated[Path | None, typer.Option(help="An RGB image instead of a dataset.")]
-Intrinsics = Annotated[str | None, typer.Option("--K", help="fx,fy,cx,cy of --image, pixels.",
-                                                metavar="FX,FY,CX,CY")]  # fmt: skip
-Runs = Annotated[list[Path], typer.Option(
-    "--run", help="Run folder of `ncf train`; repeat for several (one estimator per object).",
-    metavar="RUN")]  # fmt: skip
 
 
 @app.command("check-dataset")
@@ -99,15 +54,12 @@ def check_dataset_command(
     max_problems: Annotated[int, typer.Option(help="Print at most this many problems.")] = 50,
 ) -> None:
     """Validate a BOP dataset and print a summary; exit code 2 if anything is wrong."""
-    from ncf.bop.check import check_dataset, format_report
+    from ncf.bop.check import check_dataset, format_problems, format_report
 
     report = check_dataset(path, split=split, progress=Progress.factory("check", unit="scene"))
     typer.echo(format_report(report))
     if not report.ok:
-        for line in report.problems[:max_problems]:
-            typer.echo(f"error: {line}", err=True)
-        if len(report.problems) > max_problems:
-            typer.echo(f"error: ... and {len(report.problems) - max_problems} more", err=True)
+        typer.echo(format_problems(report, max_problems), err=True)
         raise typer.Exit(code=2)
 
 
@@ -122,7 +74,7 @@ def toy_dataset_command(
     from ncf.synth.toy import write_toy_dataset
 
     if out.exists() and any(out.iterdir()):
-        raise _fail(f"{out}: folder exists and is not empty")
+        raise fail(f"{out}: folder exists and is not empty")
     write_toy_dataset(out, num_images=images, seed=seed)
     typer.echo(f"wrote a toy BOP dataset with {images} test views to {out}")
 
@@ -139,19 +91,15 @@ def synth_command(
     **options,
 ) -> None:  # fmt: skip
     """Render a synthetic BOP dataset (resumable; the same seed gives the same files)."""
-    from ncf.synth.writer import synthesize
+    from ncf.app.commands import synthesize
 
     if (models is None) == (objects is None):
-        raise _fail("give exactly one of --models FOLDER or --objects builtin")
+        raise fail("give exactly one of --models FOLDER or --objects builtin")
     if objects is not None and objects != "builtin":
-        raise _fail(f"--objects: only 'builtin' is known, got {objects!r}")
-    config = build(SynthConfig, options)
-    job = build(SynthJob, options, config=config)
+        raise fail(f"--objects: only 'builtin' is known, got {objects!r}")
+    job = build(SynthJob, options, config=build(SynthConfig, options))
     with Progress(f"synth {job.split}", "img", job.num_images) as bar:
-        counts = synthesize(job, models, workers=workers, progress=bar.update)
-    resumed = f" (kept {counts['resumed_images']} finished)" if counts["resumed_images"] else ""
-    typer.echo(f"wrote {counts['images']} images in {counts['scenes']} scenes to "
-               f"{job.out / job.split}{resumed}")  # fmt: skip
+        typer.echo(synthesize(job, models, workers, bar.update))
 
 
 @app.command("objects")
@@ -161,14 +109,11 @@ def objects_command(
     force: Annotated[bool, typer.Option(help="Write into a non-empty folder.")] = False,
 ) -> None:
     """Write the built-in object set as a BOP models folder (PLY + models_info.json)."""
-    from ncf.synth.objects import builtin_objects, write_models
+    from ncf.synth.objects import write_builtin_models
 
     if out.exists() and any(out.iterdir()) and not force:
-        raise _fail(f"{out}: folder exists and is not empty (--force writes into it)")
-    objs = builtin_objects()
-    write_models(out, {i: o.mesh for i, o in objs.items()}, {i: o.info for i, o in objs.items()})
-    for obj_id, o in objs.items():
-        typer.echo(f"obj {obj_id}: {o.name:7s} diameter {o.info.diameter:6.1f} mm -> {out}")
+        raise fail(f"{out}: folder exists and is not empty (--force writes into it)")
+    typer.echo(write_builtin_models(out))
 
 
 @app.command("preview")
@@ -192,8 +137,11 @@ def preview_command(
 @reports_bad_input
 def evaluate_command(
     dataset: Annotated[Path, typer.Option(help="BOP dataset folder (with models_eval/).")],
-    results: Annotated[Path, typer.Option(help="BOP19 results CSV (METHOD_DATASET-SPLIT.csv).")],
     out: Annotated[Path, typer.Option(help="Folder for scores, tables and errors.")],
+    results: Annotated[Path | None, typer.Option(
+        help="BOP19 results CSV (METHOD_DATASET-SPLIT.csv).")] = None,
+    detections: Annotated[Path | None, typer.Option(
+        help="Instead: a BOP detections JSON (recall at IoU ≥ 0.5, centre error).")] = None,
     split: Annotated[str | None, typer.Option(
         help="Split folder (default: from the results file name, e.g. test).")] = None,
     targets: Annotated[Path | None, typer.Option(
@@ -202,19 +150,21 @@ def evaluate_command(
     dataset_name: Annotated[str | None, typer.Option(
         help="BOP dataset name for image size and VSD δ (default: from the file name).")] = None,
 ) -> None:  # fmt: skip
-    """BOP'19 scores of a results file, identical to bop_toolkit's eval_bop19_pose.py."""
-    from ncf.eval.evaluate import evaluate_to_folder, markdown_table
+    """BOP'19 scores of a results file, identical to bop_toolkit's eval_bop19_pose.py (or the
+    recall of a detections file)."""
+    from ncf.eval import evaluate as ev
 
+    if (results is None) == (detections is None):
+        raise fail("give --results (poses) or --detections (boxes)")
+    if detections is not None:
+        typer.echo(ev.evaluate_detections_to_folder(dataset, detections, out, split, targets))
+        return
     with Progress("evaluate", "img") as bar:
-        ev, folder = evaluate_to_folder(dataset, results, out, split, targets, errors,
-                                        dataset_name, bar.update)  # fmt: skip
-    for note in ev.notes:
+        evaluation, folder = ev.evaluate_to_folder(dataset, results, out, split, targets, errors,
+                                                   dataset_name, bar.update)  # fmt: skip
+    for note in evaluation.notes:
         typer.echo(f"note: {note}", err=True)
-    for key, value in ev.scores.items():
-        typer.echo(f"{key:34s} {value:.4f}")
-    typer.echo("\nper object:\n" + markdown_table(ev.per_object))
-    typer.echo("per visible fraction:\n" + markdown_table(ev.per_visibility))
-    typer.echo(f"wrote {folder / 'scores_bop19.json'}")
+    typer.echo(ev.format_evaluation(evaluation) + f"\nwrote {folder / 'scores_bop19.json'}")
 
 
 @app.command("analyze")
@@ -249,7 +199,7 @@ def info_command(
     try:
         typer.echo(describe(preset))
     except KeyError as error:
-        raise _fail(f"--preset: {error.args[0]}") from None
+        raise fail(f"--preset: {error.args[0]}") from None
 
 
 @app.command("train")
@@ -264,14 +214,16 @@ def train_command(
     from ncf.training.loop import train
 
     cfg = build(TrainConfig, options)
+    bars: dict = {}
+
+    def preparing(split: str, done: int, total: int) -> None:  # closes itself at the total
+        bars.setdefault(split, Progress.factory(f"cache {split}", total, "instance"))(done)
+
     with Progress("train", "step", None if cfg.epochs else cfg.steps) as bar:
-        logs = train(cfg, resume=resume, progress=bar.step)
-    if logs:
-        last = logs[-1]
-        typer.echo(f"step {last.step}: loss {last.loss:.4f} (coords {last.coords:.4f}, "
-                   f"sdf {last.sdf:.4f}) in {last.seconds:.0f} s; run in {cfg.out}")  # fmt: skip
-    else:
-        typer.echo(f"nothing to do: {cfg.out} has already reached step {cfg.steps}")
+        logs = train(cfg, resume=resume, progress=bar.step, preparing=preparing)
+    last = logs[-1] if logs else None
+    typer.echo(f"step {last.step}: loss {last.loss:.4f} in {last.seconds:.0f} s; run in "
+               f"{cfg.out}" if last else f"nothing to do: {cfg.out} is at step {cfg.steps}")
 
 
 @app.command("estimate")
@@ -279,58 +231,67 @@ def train_command(
 @with_options(config_options(InferenceConfig))
 def estimate_command(
     run: Runs,
-    dataset: Annotated[Path | None, typer.Option(help="BOP dataset folder.")] = None,
-    split: Annotated[str, typer.Option(help="Split to estimate.")] = "test",
+    dataset: DatasetOption = None,
+    split: Split = "test",
     targets: Annotated[Path | None, typer.Option(help="Targets JSON.")] = None,
     out: Annotated[Path | None, typer.Option(help="Results CSV (BOP19) to write.")] = None,
     image: Image = None,
     K: Intrinsics = None,
     obj_id: ObjId = None,
+    box: Box = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="JSON of --image.")] = None,
     overlay: Annotated[Path | None, typer.Option(help="PNG of --image with the pose.")] = None,
     depth_range: DepthRange = None,
-    detections: Annotated[str | None, typer.Option(
-        help="Zoom-mode runs: a BOP detections JSON, or 'gt' (GT boxes: an oracle).")] = None,
+    detections: Detections = None,
     save_correspondences: Annotated[Path | None, typer.Option(
         help="Folder for correspondences (for `ncf analyze`).")] = None,
     strict: Annotated[bool, typer.Option(
         help="Refuse a dataset whose models differ from the runs'.")] = False,
-    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+    device: Annotated[Device, typer.Option(help="auto, cpu or cuda.")] = "auto",
     **options,
 ) -> None:  # fmt: skip
     """Estimate poses: every target of a BOP split (→ results CSV) or one image (→ JSON)."""
     from ncf.app import commands
 
-    estimators = commands.load_estimators(run, device, build(InferenceConfig, options))
-    near_far = _depth_range(depth_range)
+    estimators, detector = commands.load_runs(run, device, build(InferenceConfig, options))
+    near_far = arguments.depth_range(depth_range)
     if image is not None:
         if dataset is not None or K is None or json_out is None:
-            raise _fail("--image needs --K and --json (and no --dataset)")
-        estimator = next(iter(estimators.values()))
-        obj = estimator.obj_ids[0] if obj_id is None else obj_id
-        found = commands.estimate_image(estimator, image, _intrinsics(K), obj, json_out,
-                                        overlay, near_far)  # fmt: skip
-        best = found[0]
-        status = f"{best.num_inliers} inliers" if best.has_pose else best.reason
-        typer.echo(f"obj {obj}: {status} in {best.timings.get('total', 0):.2f} s → {json_out}")
+            raise fail("--image needs --K and --json (and no --dataset)")
+        given = arguments.box(box) if box is not None else None
+        line = commands.estimate_image_command(estimators, detector, image,
+                                               arguments.intrinsics(K), obj_id, json_out,
+                                               overlay, near_far, given)  # fmt: skip
+        typer.echo(line)
         return
     if dataset is None or out is None:
-        raise _fail("give --dataset and --out (or --image, --K and --json)")
-    from ncf.bop import BopDataset
-    from ncf.inference.split import estimate_split
-
-    data = BopDataset(dataset)
-    for obj in sorted(estimators):
-        warning = commands.check_model(estimators[obj], data, obj, strict)
-        if warning:
-            typer.echo(f"warning: {warning}", err=True)
-    source = commands.detection_source(detections, data, split, set(estimators))
+        raise fail("give --dataset and --out (or --image, --K and --json)")
     with Progress("estimate", "image") as bar:
-        summary = estimate_split(estimators, dataset, split, out, targets, near_far,
-                                 save_correspondences, bar.update, source)  # fmt: skip
-    resumed = f" ({summary.skipped_images} done before)" if summary.skipped_images else ""
-    typer.echo(f"{summary.estimates} estimates for {summary.images} images{resumed}, "
-               f"median {summary.seconds_per_image:.2f} s per image → {out}")  # fmt: skip
+        lines = commands.estimate_dataset(estimators, detector, dataset, split, out, targets,
+                                          near_far, detections, save_correspondences, strict,
+                                          bar.update)  # fmt: skip
+    for line in lines:
+        typer.echo(line, err=line.startswith("warning"))
+
+
+@app.command("detect")
+@reports_bad_input
+def detect_command(
+    run: Annotated[Path, typer.Option(help="Detector run folder (`ncf train --method detector`).")],
+    out: Annotated[Path, typer.Option(help="BOP detections JSON to write.")],
+    dataset: DatasetOption = None,
+    split: Split = "test",
+    image: Image = None,
+    device: Annotated[Device, typer.Option(help="auto, cpu or cuda.")] = "auto",
+) -> None:  # fmt: skip
+    """2D detections of the run's objects: every image of a split, or one image (BOP JSON)."""
+    from ncf.app import commands
+
+    if (dataset is None) == (image is None):
+        raise fail("give --dataset (a split) or --image")
+    with Progress("detect", "image") as bar:
+        count, images = commands.detect(run, out, dataset, split, image, device, bar.update)
+    typer.echo(f"{count} detections in {images} images → {out}")
 
 
 @app.command("visualize")
@@ -352,16 +313,16 @@ def visualize_command(
     from ncf.methods.registry import load_estimator
 
     estimator = load_estimator(run)
-    near_far = _depth_range(depth_range)
+    near_far = arguments.depth_range(depth_range)
     if dataset is not None:
         if scene_id is None or im_id is None:
-            raise _fail("--dataset needs --scene-id and --im-id")
+            raise fail("--dataset needs --scene-id and --im-id")
         figures = commands.visualize_view(estimator, out, dataset, split, scene_id, im_id,
                                           obj_id, near_far)  # fmt: skip
     else:
         if image is None or K is None:
-            raise _fail("give --dataset/--scene-id/--im-id, or --image with --K")
-        figures = commands.visualize_image(estimator, out, image, _intrinsics(K), obj_id,
+            raise fail("give --dataset/--scene-id/--im-id, or --image with --K")
+        figures = commands.visualize_image(estimator, out, image, arguments.intrinsics(K), obj_id,
                                            near_far)  # fmt: skip
     for name, path in figures.files.items():
         typer.echo(f"{name:16s} {path}")

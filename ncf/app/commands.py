@@ -17,28 +17,50 @@ from ncf.errors import DataError
 from ncf.inference.detections import DetectionSource, FileDetections, GtDetections
 from ncf.inference.estimate import PoseEstimate, PoseEstimator
 from ncf.inference.split import split_depth_range
+from ncf.methods.detector import TrainedDetector
 from ncf.methods.registry import load_estimator
+
+
+def load_runs(
+    runs: list[Path], device: str = "auto", config: InferenceConfig | None = None
+) -> tuple[dict[int, PoseEstimator], TrainedDetector | None]:
+    """(obj_id → the pose estimator of the run that knows it, the detector among the runs or
+    None); DataError when two runs know one object or two are detectors."""
+    estimators: dict[int, PoseEstimator] = {}
+    detector = None
+    for path in runs:
+        estimator = load_estimator(path, device=device, config=config)
+        if isinstance(estimator, TrainedDetector):
+            if detector is not None:
+                raise DataError(path, None, "a second detector run")
+            detector = estimator
+            continue
+        for obj_id in estimator.obj_ids:
+            if obj_id in estimators:
+                raise DataError(path, None, f"a second run for obj_id {obj_id}")
+            estimators[obj_id] = estimator
+    if not estimators and detector is None:
+        raise DataError("--run", None, "no run given")
+    return estimators, detector
 
 
 def load_estimators(
     runs: list[Path], device: str = "auto", config: InferenceConfig | None = None
 ) -> dict[int, PoseEstimator]:
-    """obj_id → the estimator of the run that knows it; DataError when two runs know one."""
-    estimators: dict[int, PoseEstimator] = {}
-    for path in runs:
-        estimator = load_estimator(path, device=device, config=config)
-        for obj_id in estimator.obj_ids:
-            if obj_id in estimators:
-                raise DataError(path, None, f"a second run for obj_id {obj_id}")
-            estimators[obj_id] = estimator
+    """The pose estimators of :func:`load_runs` (a detector among the runs is refused)."""
+    estimators, detector = load_runs(runs, device, config)
+    if detector is not None:
+        raise DataError(detector.run.path, None, "a detector run, not a pose estimator")
     return estimators
 
 
 def detection_source(spec: str | None, dataset: BopDataset | None, split: str,
-                     obj_ids: set[int]) -> DetectionSource | None:  # fmt: skip
-    """``gt`` (the GT boxes: an oracle), a BOP detections JSON file, or None."""
+                     obj_ids: set[int], detector: TrainedDetector | None = None,
+                     ) -> DetectionSource | None:  # fmt: skip
+    """``gt`` (the GT boxes: an oracle), a BOP detections JSON file, or without ``spec`` the
+    trained ``detector`` (None when there is none)."""
     if spec is None:
-        return None
+        return detector
     if spec == "gt":
         if dataset is None:
             raise DataError("--detections gt", None, "needs --dataset (the GT boxes)")
@@ -167,3 +189,94 @@ def analyze(dataset: Path, results: list[Path], out: Path, split: str = "test",
     save_json(out / "mssd_by_visibility.json", {"bins": analysis.bin_labels(), **mssd})
     analysis.plot(out / "analysis.png", inliers, mssd)
     return markdown_table(table), notes
+
+
+def estimate_image_command(estimators: dict[int, PoseEstimator], detector: TrainedDetector | None,
+                           image: Path, K: np.ndarray, obj_id: int | None, json_out: Path,
+                           overlay: Path | None, depth_range: tuple[float, float] | None,
+                           box: tuple[float, float, float, float] | None) -> str:  # fmt: skip
+    """``ncf estimate --image``: the poses of one object in one image (zoom-mode runs look
+    through ``box`` or the detector's boxes); returns the line to print."""
+    if not estimators:
+        raise DataError("--run", None, "no pose estimation run given")
+    obj = min(estimators) if obj_id is None else obj_id
+    if obj not in estimators:
+        raise DataError("--obj-id", None, f"no run knows obj_id {obj}")
+    estimator = estimators[obj]
+    boxes: list[Detection] = []
+    if estimator.needs_boxes:
+        if box is not None:
+            boxes = [Detection(0, 0, obj, box)]
+        elif detector is not None:
+            boxes = [d for d in detector.boxes(read_rgb(image)) if d.obj_id == obj]
+        else:
+            raise DataError("--box", None, "a zoom-mode run needs --box or a detector --run")
+    found = estimate_image(estimator, image, K, obj, json_out, overlay, depth_range, boxes)
+    best = found[0]
+    status = f"{best.num_inliers} inliers" if best.has_pose else best.reason
+    return f"obj {obj}: {status} in {best.timings.get('total', 0):.2f} s → {json_out}"
+
+
+def estimate_dataset(estimators: dict[int, PoseEstimator], detector: TrainedDetector | None,
+                     dataset: Path, split: str, out: Path, targets: Path | None,
+                     depth_range: tuple[float, float] | None, detections: str | None,
+                     correspondences: Path | None, strict: bool, progress,
+                     ) -> list[str]:  # fmt: skip
+    """``ncf estimate --dataset``: a BOP19 results CSV for the split's targets; returns the
+    lines to print (warnings first)."""
+    from ncf.inference.split import estimate_split
+
+    if not estimators:
+        raise DataError("--run", None, "no pose estimation run given")
+    data = BopDataset(dataset)
+    lines = []
+    for obj in sorted(estimators):
+        warning = check_model(estimators[obj], data, obj, strict)
+        if warning:
+            lines.append(f"warning: {warning}")
+    source = detection_source(detections, data, split, set(estimators), detector)
+    summary = estimate_split(estimators, dataset, split, out, targets, depth_range,
+                             correspondences, progress, source)  # fmt: skip
+    resumed = f" ({summary.skipped_images} done before)" if summary.skipped_images else ""
+    lines.append(f"{summary.estimates} estimates for {summary.images} images{resumed}, "
+                 f"median {summary.seconds_per_image:.2f} s per image → {out}")  # fmt: skip
+    return lines
+
+
+def detect(run: Path, out: Path, dataset: Path | None, split: str, image: Path | None,
+           device: str = "auto", progress=lambda done, total: None) -> tuple[int, int]:
+    """``ncf detect``: BOP detections of a detector run for every image of a split (or one
+    image, as scene 0, image 0) into ``out``; returns (detections, images)."""
+    from ncf.bop.detections import save_detections
+
+    detector = load_estimator(run, device=device)
+    if not isinstance(detector, TrainedDetector):
+        raise DataError(run, None, "not a detector run (`ncf train --method detector`)")
+    found: list[Detection] = []
+    if image is not None:
+        found = detector.boxes(read_rgb(image))
+        save_detections(out, found)
+        return len(found), 1
+    data = BopDataset(dataset)
+    views = [(s, i) for s in data.scene_ids(split) for i in data.scene(split, s).im_ids]
+    scene = None
+    for done, (scene_id, im_id) in enumerate(views, start=1):
+        if scene is None or scene.scene_id != scene_id:
+            scene = data.scene(split, scene_id)
+        rgb = scene.load_rgb(im_id)
+        if rgb is None:
+            raise DataError(scene.path / "rgb", None, f"image {im_id} not found")
+        found += detector.boxes(rgb, scene_id, im_id)
+        progress(done, len(views))
+    save_detections(out, found)
+    return len(found), len(views)
+
+
+def synthesize(job, models: Path | None, workers: int, progress) -> str:
+    """``ncf synth``: renders (or completes) the job's split; returns the line to print."""
+    from ncf.synth.writer import synthesize as render
+
+    counts = render(job, models, workers=workers, progress=progress)
+    kept = f" (kept {counts['resumed_images']} finished)" if counts["resumed_images"] else ""
+    return f"wrote {counts['images']} images in {counts['scenes']} scenes to " \
+        f"{job.out / job.split}{kept}"

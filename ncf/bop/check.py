@@ -257,3 +257,11 @@ def format_report(report: DatasetReport) -> str:
                 lines.append(f"            {i / 10:.1f}-{(i + 1) / 10:.1f} {count:7d} {bar}")
     lines.append("status    " + ("ok" if report.ok else f"{len(report.problems)} problem(s)"))
     return "\n".join(lines)
+
+
+def format_problems(report: DatasetReport, limit: int = 50) -> str:
+    """The report's problems, one ``error:`` line each, at most ``limit`` of them."""
+    lines = [f"error: {line}" for line in report.problems[:limit]]
+    if len(report.problems) > limit:
+        lines.append(f"error: ... and {len(report.problems) - limit} more")
+    return "\n".join(lines)

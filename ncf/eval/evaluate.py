@@ -262,3 +262,24 @@ def evaluate_to_folder(
                   dataset_name, progress)  # fmt: skip
     write_evaluation(out, ev)
     return ev, Path(out)
+
+
+def format_evaluation(ev: Evaluation) -> str:
+    """What ``ncf evaluate`` prints: the scores, the per-object and per-visibility tables."""
+    lines = [f"{key:34s} {value:.4f}" for key, value in ev.scores.items()]
+    return "\n".join([*lines, "", "per object:", markdown_table(ev.per_object),
+                      "per visible fraction:", markdown_table(ev.per_visibility)])  # fmt: skip
+
+
+def evaluate_detections_to_folder(dataset_root: str | Path, detections: str | Path,
+                                  out: str | Path, split: str | None = None,
+                                  targets: str | Path | None = None) -> str:  # fmt: skip
+    """``ncf evaluate --detections``: writes detection_scores.{json,md} into ``out`` and returns
+    the table (see :mod:`ncf.eval.detections`)."""
+    from ncf.eval.detections import evaluate_detections
+
+    scores = evaluate_detections(dataset_root, split or "test", detections, targets)
+    table = markdown_table(scores.rows)
+    save_json(Path(out) / "detection_scores.json", scores.rows)
+    write_text(Path(out) / "detection_scores.md", table)
+    return f"detections of {detections}:\n{table}wrote {Path(out) / 'detection_scores.json'}"

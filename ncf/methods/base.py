@@ -31,10 +31,15 @@ class Method(Protocol):
     name: str
     zoom: bool
     """True: needs a zoom preset (object-centric); False: a full-image preset."""
+    estimates_poses: bool
+    """False for the detection stage (its estimator finds boxes, not poses)."""
+    multi_object: bool
+    """One network for several objects (zoom mode, the detector), or one object per run."""
 
     def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
-                seed: int) -> InstanceSet:  # fmt: skip
-        """The training (or validation) examples of ``split``."""
+                seed: int, progress=None) -> InstanceSet:  # fmt: skip
+        """The training (or validation) examples of ``split``; ``progress(done, total)`` is
+        told how far a long preparation (e.g. caching query points) has come."""
         ...
 
     def prepare(self, model_cfg: ModelConfig, dataset: InstanceSet, cfg: TrainConfig

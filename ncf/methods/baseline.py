@@ -49,9 +49,11 @@ class BaselineMethod:
     def __init__(self, mask: MaskKind, zoom: bool) -> None:
         self.mask, self.zoom = mask, zoom
         self.name = f"bl-{mask}"
+        self.estimates_poses = True
+        self.multi_object = zoom
 
     def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
-                seed: int) -> InstanceSet:  # fmt: skip
+                seed: int, progress=None) -> InstanceSet:  # fmt: skip
         roll = cfg.roll_deg if augment else 0.0
         if self.zoom:
             jitter = ZoomJitter(cfg.jitter_shift, cfg.jitter_scale, roll)

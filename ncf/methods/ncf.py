@@ -59,9 +59,11 @@ class NcfMethod:
 
     name = "ncf"
     zoom = False
+    estimates_poses = True
+    multi_object = False
 
     def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
-                seed: int) -> NcfExamples:  # fmt: skip
+                seed: int, progress=None) -> NcfExamples:  # fmt: skip
         (obj_id,) = cfg.obj_ids
         return NcfExamples(cfg.dataset, split, obj_id, model_cfg, cfg.samples, augment, seed,
                            cfg.roll_deg if augment else 0.0)  # fmt: skip

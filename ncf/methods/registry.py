@@ -16,6 +16,7 @@ from ncf.errors import DataError
 from ncf.inference.estimate import PoseEstimator
 from ncf.methods.base import Method
 from ncf.methods.baseline import BaselineMethod
+from ncf.methods.detector import DetectorMethod
 from ncf.methods.ncf import NcfMethod
 from ncf.methods.zoom_ncf import ZoomNcfMethod
 from ncf.runs import WEIGHTS, Run, load_weights
@@ -27,12 +28,16 @@ METHODS: dict[tuple[str, bool], Method] = {
     ("bl-full", True): BaselineMethod("full", zoom=True),
     ("bl-visib", False): BaselineMethod("visib", zoom=False),
     ("bl-visib", True): BaselineMethod("visib", zoom=True),
+    ("detector", False): DetectorMethod(),
 }
-METHOD_NAMES = ("ncf", "bl-full", "bl-visib")
+METHOD_NAMES = ("ncf", "bl-full", "bl-visib", "detector")
 
 
 def method_of(name: str, model_cfg: ModelConfig) -> Method:
     """The method ``name`` in the mode of ``model_cfg`` (zoom when it has a zoom)."""
+    if (name == "detector") != (model_cfg.detector is not None):
+        why = "--method detector goes with a detector preset (and only it)"
+        raise DataError("--method", None, f"{why}; got {name!r}")
     key = (name, model_cfg.zoom is not None)
     if key not in METHODS:
         raise DataError("method", None, f"unknown {name!r}; choose from {', '.join(METHOD_NAMES)}")

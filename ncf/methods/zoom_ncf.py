@@ -42,12 +42,15 @@ class ZoomNcfMethod:
 
     name = "ncf"
     zoom = True
+    estimates_poses = True
+    multi_object = True
 
     def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
-                seed: int) -> ZoomFieldExamples:  # fmt: skip
+                seed: int, progress=None) -> ZoomFieldExamples:  # fmt: skip
         jitter = ZoomJitter(cfg.jitter_shift, cfg.jitter_scale, cfg.roll_deg if augment else 0.0)
         return ZoomFieldExamples(cfg.dataset, split, cfg.obj_ids, model_cfg.zoom,
-                                 cfg.zoom_samples, jitter, augment, seed)  # fmt: skip
+                                 cfg.zoom_samples, jitter, augment, seed,
+                                 progress=progress or (lambda done, total: None))  # fmt: skip
 
     def prepare(self, model_cfg: ModelConfig, dataset, cfg: TrainConfig) -> ModelConfig:
         return model_cfg

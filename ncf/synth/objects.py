@@ -149,3 +149,11 @@ def _ruler() -> Mesh:
     colors[(pts[:, 0] < -55) & (np.abs(pts[:, 1] + 3) < 7)] = [40, 80, 170]  # a logo at one end
     colors[pts[:, 2] < -2.4] = [120, 120, 120]  # plain grey back
     return _from_open3d(plate, colors, smooth=False)
+
+
+def write_builtin_models(out: Path) -> str:
+    """Writes the built-in objects as a BOP models folder; returns one line per object."""
+    objs = builtin_objects()
+    write_models(out, {i: o.mesh for i, o in objs.items()}, {i: o.info for i, o in objs.items()})
+    return "\n".join(f"obj {i}: {o.name:7s} diameter {o.info.diameter:6.1f} mm -> {out}"
+                     for i, o in objs.items())  # fmt: skip

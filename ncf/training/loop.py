@@ -128,8 +128,8 @@ def _seconds_before(run: Run, step: int) -> float:
     return rows[-1]["seconds"] if rows else 0.0
 
 
-def check_mode(cfg: TrainConfig, method_zoom: bool) -> None:
-    if not method_zoom and len(cfg.obj_ids) != 1:
+def check_objects(cfg: TrainConfig, multi_object: bool) -> None:
+    if not multi_object and len(cfg.obj_ids) != 1:
         why = f"a full-image preset trains one object, got {len(cfg.obj_ids)} (use a zoom preset)"
         raise DataError("--obj-ids", None, why)
     if len(set(cfg.obj_ids)) != len(cfg.obj_ids) or not cfg.obj_ids:
@@ -140,8 +140,11 @@ def train(
     cfg: TrainConfig,
     resume: bool = False,
     progress: Callable[[StepLog], None] = lambda log: None,
+    preparing: Callable[[str, int, int], None] = lambda what, done, total: None,
 ) -> list[StepLog]:
-    """Trains (or resumes) the run ``cfg.out``; returns the logged steps of this call."""
+    """Trains (or resumes) the run ``cfg.out``; returns the logged steps of this call.
+    ``preparing(what, done, total)`` follows the preparation of the data (e.g. the query
+    points cached per instance in zoom mode)."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     rank = int(os.environ.get("RANK", "0"))
     device = resolve_device(cfg.device)
@@ -149,8 +152,9 @@ def train(
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     model_cfg = preset(cfg.preset)
     method = method_of(cfg.method, model_cfg)
-    check_mode(cfg, method.zoom)
-    dataset = method.dataset(cfg, cfg.split, model_cfg, cfg.augment, cfg.seed)
+    check_objects(cfg, method.multi_object)
+    dataset = method.dataset(cfg, cfg.split, model_cfg, cfg.augment, cfg.seed,
+                             lambda done, total: preparing(cfg.split, done, total))  # fmt: skip
     if cfg.epochs is not None:
         steps = math.ceil(cfg.epochs * len(dataset) / (cfg.batch_size * world))
         cfg = dataclasses.replace(cfg, steps=max(steps, 1), epochs=None)
@@ -170,7 +174,10 @@ def train(
         run = Run.create(run.path, run.method, run.model, run.train, run.objects, infos, files)
     validation = None
     if cfg.val_split is not None:
-        validation = method.dataset(cfg, cfg.val_split, model_cfg, False, cfg.seed + 1)
+        validation = method.dataset(
+            cfg, cfg.val_split, model_cfg, False, cfg.seed + 1,
+            lambda done, total: preparing(cfg.val_split, done, total),
+        )  # fmt: skip
     logs: list[StepLog] = []
     began = time.perf_counter() - _seconds_before(run, start)
     for step, batch in _batches(dataset, method, cfg, start, rank, world):

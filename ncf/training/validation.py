@@ -34,13 +34,19 @@ def validate(model: torch.nn.Module, method: Method, dataset: InstanceSet, run: 
         batch = method.collate([dataset[(0, i)] for i in keys]).to(device)
         for name, values in method.errors(model, batch, targets, model_cfg).items():
             errors.setdefault(name, []).extend(values)
-    means = {name: float(np.mean(values)) for name, values in errors.items()}
-    if cfg.val_poses > 0:
+    means = {name: _mean(values) for name, values in errors.items()}
+    if cfg.val_poses > 0 and method.estimates_poses:
         estimator = method.estimator(model, run, device, InferenceConfig(levels=1),
                                      channels_last=False)  # fmt: skip
         means["pose_recall_mssd"] = pose_recall(estimator, dataset, cfg.val_poses)
     model.train()
     return means
+
+
+def _mean(values: list[float]) -> float:
+    """The mean of the finite values (NaN when there are none: e.g. no box found at all)."""
+    finite = [v for v in values if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else float("nan")
 
 
 def gt_detection(dataset: InstanceSet, index: int) -> Detection:

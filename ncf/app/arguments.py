@@ -1,0 +1,91 @@
+"""Command-line argument types and parsers shared by the commands of :mod:`ncf.app.cli`."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from ncf import __version__
+from ncf.app.options import parse_pair
+from ncf.errors import DataError
+
+
+def fail(message: str) -> typer.Exit:
+    """Prints ``error: message`` on stderr; raise the result (exit code 2)."""
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(code=2)
+
+
+def reports_bad_input(command: Callable) -> Callable:
+    """Turns DataError into a one-line message on stderr and exit code 2 (no traceback)."""
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except DataError as err:
+            raise fail(str(err)) from None
+
+    return wrapper
+
+
+def intrinsics(text: str) -> np.ndarray:
+    """'fx,fy,cx,cy' → K (3, 3); DataError naming --K otherwise."""
+    try:
+        fx, fy, cx, cy = (float(v) for v in text.split(","))
+    except ValueError:
+        raise DataError("--K", None, f"expected fx,fy,cx,cy, got {text!r}") from None
+    if not all(np.isfinite([fx, fy, cx, cy])) or fx <= 0 or fy <= 0:
+        raise DataError("--K", None, f"need finite numbers and positive focal lengths: {text!r}")
+    return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+
+
+def depth_range(text: str | None) -> tuple[float, float] | None:
+    return None if text is None else parse_pair("depth_range", text, tuple[float, float])
+
+
+def box(text: str) -> tuple[float, float, float, float]:
+    """'x,y,w,h' → a box in pixels, finite, of positive size."""
+    try:
+        x, y, w, h = (float(v) for v in text.split(","))
+    except ValueError:
+        raise DataError("--box", None, f"expected x,y,w,h, got {text!r}") from None
+    if not all(np.isfinite([x, y, w, h])) or w <= 0 or h <= 0:
+        raise DataError("--box", None, f"need finite numbers and a positive size: {text!r}")
+    return x, y, w, h
+
+
+Folder = Annotated[Path, typer.Argument(help="BOP dataset folder.", metavar="DATASET")]
+DatasetOption = Annotated[Path | None, typer.Option(help="BOP dataset folder.")]
+DepthRange = Annotated[str | None, typer.Option(
+    help="NEAR,FAR camera Z to search, mm (default: the run's training range).",
+    metavar="NEAR,FAR")]  # fmt: skip
+ObjId = Annotated[int | None, typer.Option(help="The object (default: the run's first).")]
+Image = Annotated[Path | None, typer.Option(help="An RGB image instead of a dataset.")]
+Intrinsics = Annotated[str | None, typer.Option("--K", help="fx,fy,cx,cy of --image, pixels.",
+                                                metavar="FX,FY,CX,CY")]  # fmt: skip
+Box = Annotated[str | None, typer.Option(
+    help="Zoom-mode runs on --image: the object's box x,y,w,h (default: the detector run's).",
+    metavar="X,Y,W,H")]  # fmt: skip
+Runs = Annotated[list[Path], typer.Option(
+    "--run", help="Run folder of `ncf train`; repeat for several (one per object, or a "
+    "multi-object run, and a detector run for zoom mode).", metavar="RUN")]  # fmt: skip
+Detections = Annotated[str | None, typer.Option(
+    help="Zoom-mode runs: a BOP detections JSON, or 'gt' (GT boxes: an oracle); default: the "
+    "detector among the --run folders.", metavar="FILE|gt")]  # fmt: skip
+Split = Annotated[str, typer.Option(help="Split folder.")]
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"ncf {__version__}")
+        raise typer.Exit()
+
+
+Version = Annotated[bool, typer.Option("--version", callback=_print_version, is_eager=True,
+                                       help="Print the version and exit.")]  # fmt: skip

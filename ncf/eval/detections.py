@@ -1,0 +1,112 @@
+"""How good 2D detections are: per object, the share of the targets' GT instances found at IoU ≥
+0.5 and the mean centre error of the found ones.
+
+The GT instances are the BOP'19 targets' valid ones (the ``inst_count`` most visible instances of
+each target object, as the pose evaluation counts them). A detection is matched greedily, best
+score first, to the unmatched GT instance of its object with the largest IoU ≥ 0.5. Recall is
+reported against two GT boxes: the whole silhouette (``bbox_obj``, what ``ncf`` detectors
+predict) and the visible part (``bbox_visib``, what BOP's default detections box).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ncf.bop import BopDataset, load_targets
+from ncf.bop.detections import Detection, by_image, load_detections
+from ncf.errors import DataError
+
+RECALL_IOU = 0.5
+
+
+def box_iou(a, b) -> float:
+    """Intersection over union of two boxes [x, y, w, h]."""
+    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
+    x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
+    inter = max(x1 - x0, 0.0) * max(y1 - y0, 0.0)
+    return inter / max(a[2] * a[3] + b[2] * b[3] - inter, 1e-9)
+
+
+def greedy_match(detections: list[Detection], gts: list[tuple], iou: float = RECALL_IOU
+                 ) -> dict[int, Detection]:  # fmt: skip
+    """{index of a GT box: its detection}: detections best score first, each taking the
+    unmatched GT (obj_id, box) of its object with the largest IoU ≥ ``iou``."""
+    matched: dict[int, Detection] = {}
+    for det in sorted(detections, key=lambda d: -d.score):
+        best, best_iou = None, iou
+        for g, (obj_id, box) in enumerate(gts):
+            if obj_id != det.obj_id or g in matched:
+                continue
+            overlap = box_iou(det.bbox, box)
+            if overlap >= best_iou:
+                best, best_iou = g, overlap
+        if best is not None:
+            matched[best] = det
+    return matched
+
+
+@dataclass
+class DetectionScores:
+    """Per object (and ``all``): GT instances, recall at IoU ≥ 0.5 against the whole and the
+    visible box, mean centre error (px) of the found ones (whole box)."""
+
+    rows: list[dict]
+
+
+def evaluate_detections(dataset_root: str | Path, split: str, detections_path: str | Path,
+                        targets_path: str | Path | None = None) -> DetectionScores:  # fmt: skip
+    dataset = BopDataset(dataset_root)
+    path = Path(targets_path) if targets_path else dataset.root / "test_targets_bop19.json"
+    if not path.is_file():
+        raise DataError(path, None, "targets file not found (pass --targets)")
+    targets = [t for t in load_targets(path) if t.obj_id is not None]
+    images = by_image(load_detections(detections_path, obj_ids=set(dataset.models_info())))
+    counts: dict[int, dict[str, list]] = defaultdict(lambda: {"obj": [], "visib": [], "err": []})
+    wanted: dict[tuple[int, int], dict[int, int]] = defaultdict(dict)
+    for t in targets:
+        wanted[(t.scene_id, t.im_id)][t.obj_id] = t.inst_count or 1
+    scene = None
+    for (scene_id, im_id), quota in sorted(wanted.items()):
+        if scene is None or scene.scene_id != scene_id:
+            scene = dataset.scene(split, scene_id)
+        gts, infos = (scene.gt or {}).get(im_id, []), (scene.gt_info or {}).get(im_id, [])
+        order = sorted(range(len(gts)), key=lambda i: -infos[i].visib_fract)
+        left, valid = dict(quota), []
+        for i in order:
+            if left.get(gts[i].obj_id, 0) > 0:
+                left[gts[i].obj_id] -= 1
+                valid.append(i)
+        found = images.get((scene_id, im_id), [])
+        for kind in ("obj", "visib"):
+            boxes = [(gts[i].obj_id, getattr(infos[i], f"bbox_{kind}")) for i in valid]
+            matched = greedy_match(found, boxes)
+            for g, i in enumerate(valid):
+                hit = g in matched
+                counts[gts[i].obj_id][kind].append(hit)
+                if kind == "obj" and hit:
+                    box, det = boxes[g][1], matched[g]
+                    counts[gts[i].obj_id]["err"].append(np.hypot(
+                        det.centre[0] - box[0] - box[2] / 2, det.centre[1] - box[1] - box[3] / 2))
+    rows = []
+    every = {"obj": [], "visib": [], "err": []}
+    for obj_id in sorted(counts):
+        c = counts[obj_id]
+        rows.append(_row(str(obj_id), c))
+        for key in every:
+            every[key] += c[key]
+    rows.append(_row("all", every))
+    return DetectionScores(rows)
+
+
+def _row(label: str, c: dict) -> dict:
+    return {
+        "obj_id": label,
+        "instances": len(c["obj"]),
+        "recall_bbox_obj": float(np.mean(c["obj"])) if c["obj"] else 0.0,
+        "recall_bbox_visib": float(np.mean(c["visib"])) if c["visib"] else 0.0,
+        "centre_error_px": float(np.mean(c["err"])) if c["err"] else float("nan"),
+    }

@@ -1,0 +1,169 @@
+"""Zoom mode (object-centric): data, one network for two objects, estimation from boxes."""
+
+import numpy as np
+import pytest
+import torch
+
+from ncf.bop import BopDataset
+from ncf.bop.detections import Detection
+from ncf.config import TrainConfig, ZoomSampleConfig, preset
+from ncf.datasets.zoom import ZoomFieldExamples, ZoomJitter, ZoomPixelExamples
+from ncf.inference.detections import GtDetections
+from ncf.methods.base import Targets
+from ncf.methods.registry import load_estimator, method_of
+from ncf.training.loop import train
+
+SAMPLES = ZoomSampleConfig(near_surface=600, in_sphere=100, in_ball=200, inside=150, outside=150,
+                           per_view=128, mask_pixels=100, other_pixels=100)  # fmt: skip
+
+
+def zoom_config(root, out, **kwargs) -> TrainConfig:
+    fields = dict(dataset=str(root), split="test", obj_ids=(1, 2), out=str(out),
+                  preset="zoom-tiny", steps=6, batch_size=2, lr=1e-3, optimizer="adam",
+                  checkpoint_every=3, log_every=1, zoom_samples=SAMPLES, roll_deg=180.0)  # fmt: skip
+    return TrainConfig(**{**fields, **kwargs})
+
+
+@pytest.fixture(scope="module")
+def zoom_run(toy_root, tmp_path_factory):
+    out = tmp_path_factory.mktemp("zoom") / "run"
+    train(zoom_config(toy_root, out, steps=10))
+    return out
+
+
+def test_cached_targets_are_exact_in_every_jittered_zoom(toy_root):
+    cfg = preset("zoom-tiny")
+    data = ZoomFieldExamples(toy_root, "test", (1, 2), cfg.zoom, SAMPLES, ZoomJitter(), True, 0)
+    assert {e.gt.obj_id for e in data.examples} == {1, 2}
+    for index in range(len(data)):
+        example = data.examples[index]
+        item = data[(0, index)]
+        zoom = data.zoom(index, data.rng(0, index))
+        assert item["image"].shape == (3, 32, 32)
+        # The zoom pixel and depth offset of each query point are those of its target's
+        # camera point: x_zoom = R·(R_gt·y + t_gt).
+        pts = zoom.to_zoom(item["coords_mm"] @ example.gt.cam_R_obj.T + example.gt.cam_t_obj)
+        uv = pts[:, :2] / pts[:, 2:] * zoom.K[0, 0] + 16
+        np.testing.assert_allclose(uv, item["uv"], atol=1e-2)
+        np.testing.assert_allclose(zoom.depth_offset(pts[:, 2]), item["depth"], atol=1e-4)
+        assert (item["uv"] >= 0).all() and (item["uv"] < 32).all()
+        assert item["obj"] == data.obj_index[example.gt.obj_id]
+        again = data[(0, index)]
+        np.testing.assert_array_equal(again["uv"], item["uv"])
+        assert not np.array_equal(data[(1, index)]["uv"], item["uv"])  # a new zoom each epoch
+
+
+def test_zoomed_baseline_pixels_carry_the_surface_seen_there(toy_root):
+    from ncf.geometry.camera import unproject
+
+    cfg = preset("zoom-tiny")
+    data = ZoomPixelExamples(toy_root, "test", (1,), cfg.zoom, SAMPLES, ZoomJitter(), False, 0,
+                             mask="full")  # fmt: skip
+    item = data[0]
+    inside = item["mask"] > 0
+    assert inside.sum() == 100
+    zoom = data.zoom(0)
+    gt = data.examples[0].gt
+    R, t = zoom.pose_to_zoom(gt.cam_R_obj, gt.cam_t_obj)
+    pts = item["coords_mm"][inside] @ R.T + t  # on the ray through the pixel
+    rays = unproject(item["uv"][inside].astype(np.float64), np.ones(int(inside.sum())), zoom.K)
+    cross = np.cross(pts / np.linalg.norm(pts, axis=1, keepdims=True),
+                     rays / np.linalg.norm(rays, axis=1, keepdims=True))  # fmt: skip
+    assert np.abs(cross).max() < 1e-3
+
+
+def test_zoom_network_overfits_one_batch(toy_root):
+    torch.manual_seed(0)
+    cfg = preset("zoom-tiny")
+    method = method_of("ncf", cfg)
+    train_cfg = zoom_config(toy_root, "")
+    data = method.dataset(train_cfg, "test", cfg, False, 0)
+    batch = method.collate([data[(0, i)] for i in range(4)])
+    model = method.network(cfg, 2)
+    targets = Targets.of(data, torch.device("cpu"))
+    optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
+    first = method.errors(model, batch, targets, cfg)["coord_error_mm"]
+    for _ in range(300):
+        optimizer.zero_grad()
+        method.loss(model, batch, targets, cfg, "fp32").total.backward()
+        optimizer.step()
+    last = method.errors(model, batch, targets, cfg)["coord_error_mm"]
+    assert np.mean(last) < 0.4 * np.mean(first)
+
+
+def test_zoom_training_resumes_exactly(toy_root, tmp_path):
+    straight = [log.loss for log in train(zoom_config(toy_root, tmp_path / "a"))]
+    first = train(zoom_config(toy_root, tmp_path / "b", steps=3))
+    second = train(zoom_config(toy_root, tmp_path / "b"), resume=True)
+    assert [log.loss for log in first + second] == pytest.approx(straight, rel=1e-5)
+
+
+def test_a_zoom_run_estimates_each_box(zoom_run, toy_root):
+    estimator = load_estimator(zoom_run)
+    assert estimator.needs_boxes and estimator.obj_ids == (1, 2)
+    data = BopDataset(toy_root)
+    scene = data.scene("test", 1)
+    im_id = scene.im_ids[0]
+    rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
+    boxes, _ = GtDetections(data, "test").detect(1, im_id, rgb, K)
+    for obj_id in (1, 2):
+        mine = [b for b in boxes if b.obj_id == obj_id]
+        found = estimator.estimate(rgb, K, obj_id, boxes=mine, return_correspondences=True)
+        assert len(found) == len(mine) >= 1
+        for estimate in found:
+            assert set(estimate.timings) == {"features", "field", "ransac", "total"}
+            assert estimate.num_queries > 100
+            if estimate.has_pose:
+                R = estimate.cam_R_obj
+                np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-5)
+    (none,) = estimator.estimate(rgb, K, 1, boxes=[])
+    assert not none.has_pose and none.reason == "no detection of the object"
+
+
+def test_a_planted_zoom_field_gives_the_exact_pose(zoom_run, toy_root):
+    """The zoom field replaced by the exact one of the GT pose: boxes → zoom → grid → |s| < δ
+    → RANSAC in the real camera recovers the GT (the geometry of zoom inference is exact)."""
+    from ncf.datasets.queries import PosedModel
+
+    estimator = load_estimator(zoom_run)
+    data = BopDataset(toy_root)
+    scene = data.scene("test", 1)
+    im_id = scene.im_ids[0]
+    gt = scene.gt[im_id][0]
+    posed = PosedModel(data.load_model(gt.obj_id), gt.cam_R_obj, gt.cam_t_obj)
+
+    def field(maps, zoom, pts_zoom, obj_id):
+        pts_cam = np.asarray(pts_zoom, np.float64) @ zoom.R
+        sdf = posed.sdf_ray(pts_cam).astype(np.float32)
+        return sdf, (pts_cam - gt.cam_t_obj) @ gt.cam_R_obj, np.ones(len(pts_cam), bool)
+
+    estimator.field = field
+    box = [b for b in GtDetections(data, "test").detect(1, im_id, None, None)[0]
+           if b.obj_id == gt.obj_id][0]  # fmt: skip
+    (result,) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, gt.obj_id,
+                                   boxes=[box])  # fmt: skip
+    assert result.has_pose and result.num_correspondences > 30
+    np.testing.assert_allclose(result.cam_R_obj, gt.cam_R_obj, atol=1e-5)
+    np.testing.assert_allclose(result.cam_t_obj, gt.cam_t_obj, atol=1e-3)
+    # A box a little off still finds the object: its distance error is within the query box.
+    x, y, w, h = box.bbox
+    off = Detection(box.scene_id, box.im_id, box.obj_id, (x + 0.1 * w, y, 1.1 * w, 1.1 * h))
+    (near,) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, gt.obj_id,
+                                 boxes=[off])  # fmt: skip
+    np.testing.assert_allclose(near.cam_t_obj, gt.cam_t_obj, atol=1e-3)
+
+
+def test_a_zoomed_baseline_trains_and_estimates_from_boxes(toy_root, tmp_path):
+    out = tmp_path / "bl"
+    train(zoom_config(toy_root, out, method="bl-full", steps=4))
+    estimator = load_estimator(out)
+    assert estimator.needs_boxes
+    data = BopDataset(toy_root)
+    scene = data.scene("test", 1)
+    im_id = scene.im_ids[0]
+    rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
+    boxes = [b for b in GtDetections(data, "test").detect(1, im_id, rgb, K)[0] if b.obj_id == 1]
+    (result,) = estimator.estimate(rgb, K, 1, boxes=boxes[:1], return_correspondences=True)
+    assert result.num_queries == 32 * 32
+    corr = result.correspondences
+    assert corr.pts_cam is None and corr.uv.shape == (result.num_correspondences, 2)
