@@ -19,7 +19,7 @@ from ncf.datasets.examples import InstanceSet
 from ncf.geometry.mesh import coordinate_normalization
 from ncf.geometry.symmetry import symmetry_transforms
 from ncf.inference.estimate import PoseEstimator
-from ncf.models.losses import LossTerms
+from ncf.models.losses import LossTerms, SymmetricTargets
 from ncf.runs import Run
 
 ErrorsOf = dict[str, list[float]]
@@ -74,22 +74,17 @@ class Method(Protocol):
 
 class Targets:
     """Normalised GT object coordinates under every symmetry of each example's object, for
-    batches that mix objects; the symmetry sets are padded to one length by repeating the
-    identity (which leaves the min over symmetries unchanged)."""
+    batches that mix objects (grouped by object: see
+    :class:`ncf.models.losses.SymmetricTargets`)."""
 
     def __init__(self, centres: np.ndarray, halves: np.ndarray,
                  symmetries: list[tuple[np.ndarray, np.ndarray]], device: torch.device,
                  ) -> None:  # fmt: skip
-        count = max(len(R) for R, _ in symmetries)
-
-        def pad(a: np.ndarray) -> np.ndarray:
-            return np.concatenate([a, np.repeat(a[:1], count - len(a), axis=0)])
-
         def tensor(a) -> torch.Tensor:
             return torch.as_tensor(np.asarray(a), dtype=torch.float32, device=device)
 
-        self.R = tensor(np.stack([pad(R) for R, _ in symmetries]))  # (K, S, 3, 3)
-        self.t = tensor(np.stack([pad(t) for _, t in symmetries]))  # (K, S, 3)
+        self.R = [tensor(R) for R, _ in symmetries]  # per object (S_k, 3, 3)
+        self.t = [tensor(t) for _, t in symmetries]  # per object (S_k, 3)
         self.centre, self.half = tensor(centres), tensor(halves)  # (K, 3)
 
     @classmethod
@@ -98,15 +93,21 @@ class Targets:
         syms = [symmetry_transforms(o.info) for o in dataset.objects]
         return cls(np.stack([c for c, _ in norms]), np.stack([h for _, h in norms]), syms, device)
 
-    def symmetric_mm(self, coords_mm: torch.Tensor, obj: torch.Tensor) -> torch.Tensor:
-        """(B, S, N, 3) GT coordinates (mm) under every symmetry: ȳ^S = R_Sᵀ(ȳ − t_S)."""
-        shifted = coords_mm[:, None] - self.t[obj][:, :, None, :]
-        return shifted @ self.R[obj]  # row vectors: (ȳ − t)ᵀ R = (Rᵀ(ȳ − t))ᵀ
+    def symmetric_mm(self, coords_mm: torch.Tensor, obj: torch.Tensor) -> SymmetricTargets:
+        """GT coordinates (mm) under every symmetry, ȳ^S = R_Sᵀ(ȳ − t_S), grouped by object."""
+        groups = []
+        for k in torch.unique(obj).tolist():
+            index = torch.nonzero(obj == k).flatten()
+            shifted = coords_mm[index][:, None] - self.t[k][None, :, None, :]
+            groups.append((index, shifted @ self.R[k][None]))  # (Rᵀ(ȳ − t))ᵀ as rows
+        return SymmetricTargets(groups, len(obj))
 
-    def __call__(self, coords_mm: torch.Tensor, obj: torch.Tensor) -> torch.Tensor:
-        """(B, S, N, 3) normalised targets of coords_mm (B, N, 3) for objects obj (B,)."""
+    def __call__(self, coords_mm: torch.Tensor, obj: torch.Tensor) -> SymmetricTargets:
+        """Normalised targets of coords_mm (B, N, 3) for objects obj (B,), grouped."""
         sym = self.symmetric_mm(coords_mm, obj)
-        return (sym - self.centre[obj][:, None, None]) / self.half[obj][:, None, None]
+        return SymmetricTargets(
+            [(i, (s - self.centre[obj[i]][:, None, None]) / self.half[obj[i]][:, None, None])
+             for i, s in sym.groups], sym.size)  # fmt: skip
 
     def to_mm(self, coords: torch.Tensor, obj: torch.Tensor) -> torch.Tensor:
         """(B, N, 3) normalised predictions → mm."""
@@ -118,9 +119,13 @@ def coordinate_error(pred_norm: torch.Tensor, coords_mm: torch.Tensor, obj: torc
     """Per example: mean ‖ŷ − ȳ^S‖ (mm) over the points with ``weight`` (B, N), for the best
     symmetry S."""
     pred_mm = targets.to_mm(pred_norm.float(), obj)
-    dist = (pred_mm[:, None] - targets.symmetric_mm(coords_mm, obj)).norm(dim=-1)  # (B, S, N)
-    per_sym = (dist * weight[:, None]).sum(-1) / weight.sum(-1).clamp_min(1)[:, None]
-    return per_sym.min(dim=1).values.tolist()
+    errors = torch.zeros(len(obj))
+    for index, sym in targets.symmetric_mm(coords_mm, obj).groups:
+        dist = (pred_mm[index][:, None] - sym).norm(dim=-1)  # (b, S, N)
+        w = weight[index].float()
+        per_sym = (dist * w[:, None]).sum(-1) / w.sum(-1).clamp_min(1)[:, None]
+        errors[index.cpu()] = per_sym.min(dim=1).values.cpu()
+    return errors.tolist()
 
 
 def autocast(device: torch.device, precision: str):

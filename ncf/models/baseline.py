@@ -66,17 +66,18 @@ class Baseline(nn.Module):
 
 
 def baseline_loss(
-    outputs: list[PixelOutput], mask: torch.Tensor, coords_sym: torch.Tensor, cfg: LossConfig
+    outputs: list[PixelOutput], mask: torch.Tensor, coords_sym, cfg: LossConfig
 ) -> LossTerms:
     """The loss of one batch, summed over stacks (``LossTerms.sdf`` holds L_q).
 
     Args:
         outputs: per stack, predictions at (B, N) pixels.
         mask: (B, N) 1 where the object is at the pixel (full or visible mask), else 0.
-        coords_sym: (B, S, N, 3) normalised GT coordinates of the surface seen at each pixel
-            under each symmetry (anything where mask is 0).
+        coords_sym: normalised GT coordinates of the surface seen at each pixel under each
+            symmetry ((B, S, N, 3) or :class:`ncf.models.losses.SymmetricTargets`; anything where
+            mask is 0).
     """
-    weight = mask.to(coords_sym.dtype)
+    weight = mask.float()
     coords_total = class_total = 0.0
     for out in outputs:
         coords_total = coords_total + symmetric_huber(

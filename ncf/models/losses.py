@@ -47,20 +47,55 @@ def symmetric_targets(
     return shifted @ R_sym[None]  # row vectors: (ȳ − t)ᵀ R = (Rᵀ(ȳ − t))ᵀ
 
 
+@dataclass
+class SymmetricTargets:
+    """GT coordinates under every symmetry for a batch whose examples may have different
+    symmetry sets (several objects): groups of examples with one set each, so that an object
+    with 315 symmetry transforms (a continuous axis) does not make every other example pay for
+    315. ``groups``: (example indices (b,), targets (b, S, N, 3)); ``size``: B."""
+
+    groups: list[tuple[torch.Tensor, torch.Tensor]]
+    size: int
+
+    @classmethod
+    def of(cls, targets: SymmetricTargets | torch.Tensor) -> SymmetricTargets:
+        """Itself, or one group of all examples for a (B, S, N, 3) tensor."""
+        if isinstance(targets, SymmetricTargets):
+            return targets
+        index = torch.arange(len(targets), device=targets.device)
+        return cls([(index, targets)], len(targets))
+
+
 def symmetric_huber(
-    coords: torch.Tensor, coords_sym: torch.Tensor, weight: torch.Tensor, delta: float
+    coords: torch.Tensor,
+    coords_sym: SymmetricTargets | torch.Tensor,
+    weight: torch.Tensor,
+    delta: float,
 ) -> torch.Tensor:
     """min over symmetries S of (1/N) Σ weight_i · Huber(y_i, ȳ_i^S), averaged over the batch.
 
     Args:
-        coords: (B, N, 3) predicted coordinates; coords_sym: (B, S, N, 3) targets per symmetry;
-        weight: (B, N) which points count (near-surface points, or mask pixels).
+        coords: (B, N, 3) predicted coordinates; coords_sym: targets per symmetry ((B, S, N, 3)
+            or :class:`SymmetricTargets`); weight: (B, N) which points count (near-surface
+            points, or mask pixels).
     """
-    per_point = F.huber_loss(
-        coords[:, None].expand_as(coords_sym), coords_sym, reduction="none", delta=delta
-    ).sum(-1)
-    per_sym = (per_point * weight[:, None]).mean(-1)  # (B, S)
-    return per_sym.min(dim=1).values.mean()
+    targets = SymmetricTargets.of(coords_sym)
+    total = coords.new_zeros(())
+    for index, sym in targets.groups:
+        pred, w = coords[index], weight[index]
+        # The min's value and gradient are those of its argmin: find it without a graph over
+        # all S (an object with a continuous axis has 315), then differentiate that one only.
+        if sym.shape[1] > 1:
+            with torch.no_grad():
+                per_point = F.huber_loss(pred[:, None].expand_as(sym), sym, reduction="none",
+                                         delta=delta).sum(-1)  # fmt: skip
+                best = (per_point * w[:, None]).mean(-1).argmin(dim=1)  # (b,)
+            chosen = sym[torch.arange(len(index), device=sym.device), best]
+        else:
+            chosen = sym[:, 0]
+        per_point = F.huber_loss(pred, chosen, reduction="none", delta=delta).sum(-1)
+        total = total + (per_point * w).mean(-1).sum()
+    return total / targets.size
 
 
 def clamped_l1(pred: torch.Tensor, target: torch.Tensor, clamp: float) -> torch.Tensor:
@@ -85,10 +120,11 @@ def ncf_loss(
     Args:
         outputs: per stack, predictions for (B, N) query points.
         sdf_gt: (B, N) GT signed distance in mm.
-        coords_sym: (B, S, N, 3) normalised GT coordinates under each symmetry
-            (:func:`symmetric_targets`), S = 1 for an object without symmetries.
+        coords_sym: normalised GT coordinates under each symmetry ((B, S, N, 3) from
+            :func:`symmetric_targets`, S = 1 for an object without symmetries, or
+            :class:`SymmetricTargets`).
     """
-    near = (sdf_gt.abs() < cfg.sdf_clamp).to(coords_sym.dtype)  # (B, N)
+    near = (sdf_gt.abs() < cfg.sdf_clamp).to(sdf_gt.dtype)  # (B, N)
     clamp = cfg.sdf_clamp / cfg.sdf_scale
     target_sdf = (sdf_gt / cfg.sdf_scale).clamp(-clamp, clamp)
     coords_total = sdf_total = 0.0
