@@ -172,7 +172,7 @@ def analyze(dataset: Path, results: list[Path], out: Path, split: str = "test",
     evaluations, notes = {}, []
     for path in results:
         try:
-            method = parse_result_filename(path.name)[0]
+            method = parse_result_filename(path.name).method
         except ValueError:
             method = path.stem
         evaluations[method] = evaluate(dataset, split, path, targets)

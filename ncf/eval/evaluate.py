@@ -132,7 +132,7 @@ def _check_estimates(path: Path, estimates: list[Estimate], infos: dict) -> None
 def _params(dataset: BopDataset, split: str, results: Path, name: str | None):
     if name is None:
         try:
-            name = parse_result_filename(results.name)[1]
+            name = parse_result_filename(results.name).dataset
         except ValueError:
             name = None
     if name in DATASETS:
@@ -251,17 +251,45 @@ def evaluate_to_folder(
     dataset_name: str | None = None,
     progress: Callable[[int, int], None] = lambda done, total: None,
 ) -> tuple[Evaluation, Path]:
-    """``ncf evaluate``: checks the error types, evaluates and writes the evaluation into
-    ``out``; returns it and the folder written."""
+    """``ncf evaluate``, as bop_toolkit's eval_bop19_pose.py: dataset, split and split type come
+    from the results file's name (``METHOD_DATASET-SPLIT[-SPLITTYPE].csv``; ``--split`` and
+    ``--dataset-name`` override them), a name whose dataset is a BOP dataset of another image
+    size than the dataset folder's is refused, and the evaluation goes to OUT/RESULT_NAME/ so
+    that several methods share one ``out``. Returns the evaluation and its folder."""
     kinds = [e.strip() for e in errors.split(",") if e.strip()]
     unknown = [e for e in kinds if e not in BOP19_ERRORS]
     if unknown:
         why = f"BOP'19 scores need vsd, mssd or mspd; got {', '.join(unknown)}"
         raise DataError("--errors", None, why)
-    ev = evaluate(dataset_root, split or "test", results_path, targets_path, kinds,
-                  dataset_name, progress)  # fmt: skip
-    write_evaluation(out, ev)
-    return ev, Path(out)
+    results_path = Path(results_path)
+    try:
+        name = parse_result_filename(results_path.name)
+    except ValueError:
+        if dataset_name is None or split is None:
+            why = "not METHOD_DATASET-SPLIT.csv: rename it, or give --dataset-name and --split"
+            raise DataError(results_path, None, why) from None
+        name = None
+    split = split or name.split_folder
+    if dataset_name is None and name is not None:
+        _check_dataset_name(BopDataset(dataset_root), split, results_path, name.dataset)
+    ev = evaluate(dataset_root, split, results_path, targets_path, kinds, dataset_name, progress)
+    folder = Path(out) / results_path.stem
+    write_evaluation(folder, ev)
+    return ev, folder
+
+
+def _check_dataset_name(dataset: BopDataset, split: str, results: Path, name: str) -> None:
+    """DataError when the file's dataset name is a BOP dataset whose image size is not the
+    dataset folder's (its δ and MSPD normalisation would be wrong)."""
+    if name not in DATASETS:
+        return
+    params = DATASETS[name]
+    width, height, _ = _params(dataset, split, results, "")
+    if (width, height) != (params.width, params.height):
+        why = (f"the name says dataset {name} ({params.width}×{params.height}) but "
+               f"{dataset.root} has {width}×{height} images; rename the file or pass "
+               f"--dataset-name")  # fmt: skip
+        raise DataError(results, None, why)
 
 
 def format_evaluation(ev: Evaluation) -> str:

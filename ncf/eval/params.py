@@ -50,15 +50,33 @@ DATASETS: dict[str, DatasetParams] = {
 }
 
 
-def parse_result_filename(name: str) -> tuple[str, str, str | None]:
-    """(method, dataset, split) from ``METHOD_DATASET-SPLIT[-SPLITTYPE][_ANYTHING].csv``.
+@dataclass(frozen=True)
+class ResultName:
+    """What a results file name ``METHOD_DATASET-SPLIT[-SPLITTYPE][_ANYTHING].csv`` says, read
+    as bop_toolkit reads it (split on ``_``, the second part on ``-``)."""
+
+    method: str
+    dataset: str
+    split: str
+    split_type: str | None = None
+
+    @property
+    def split_folder(self) -> str:
+        """The split's folder, e.g. ``test`` or ``test_primesense``."""
+        return f"{self.split}_{self.split_type}" if self.split_type else self.split
+
+
+def parse_result_filename(name: str) -> ResultName:
+    """The parts of ``METHOD_DATASET-SPLIT[-SPLITTYPE][_ANYTHING].csv``.
 
     Raises:
         ValueError: the name does not follow the BOP convention.
     """
     stem = name.rsplit("/", 1)[-1].removesuffix(".csv")
     parts = stem.split("_")
-    if len(parts) < 2 or "-" not in parts[1]:
+    if len(parts) < 2 or "-" not in parts[1] or not parts[0]:
         raise ValueError(f"{name!r} is not METHOD_DATASET-SPLIT[_...].csv")
-    dataset, split = parts[1].split("-")[:2]
-    return parts[0], dataset, split
+    pieces = parts[1].split("-")
+    if not all(pieces[:2]):
+        raise ValueError(f"{name!r} is not METHOD_DATASET-SPLIT[_...].csv")
+    return ResultName(parts[0], pieces[0], pieces[1], pieces[2] if len(pieces) > 2 else None)

@@ -94,7 +94,10 @@ def load_source_models(models_dir: Path | None) -> tuple[dict[int, Mesh], dict[i
         raise DataError(models_dir, None, "models folder not found")
     paths = sorted(models_dir.glob("obj_*.ply"))
     if not paths:
-        raise DataError(models_dir, None, "no obj_XXXXXX.ply models in the folder")
+        hint = ""
+        if (models_dir / "models").is_dir():  # a dataset root given for its models folder
+            hint = f"; did you mean {models_dir / 'models'}?"
+        raise DataError(models_dir, None, f"no obj_XXXXXX.ply models in the folder{hint}")
     given = {}
     if (models_dir / "models_info.json").is_file():
         given = bop.load_models_info(models_dir / "models_info.json")
@@ -240,15 +243,39 @@ def _check_settings(out: Path, job: SynthJob) -> None:
             stored = json.loads(path.read_text())
         except json.JSONDecodeError:
             stored = None
-        if stored is not None and stored.get(job.split, settings) != settings:
+        before = (stored or {}).get(job.split, settings)
+        differ = _differences(before, settings)
+        if differ == ["num_images"] and settings["num_images"] > before["num_images"]:
+            differ = []  # more images of the same settings: the split is extended
+        if differ:
+            shown = "; ".join(f"{key}: {_at(before, key)} before, {_at(settings, key)} now"
+                              for key in differ[:3])  # fmt: skip
             raise DataError(
-                path, job.split, "this split was started with other settings; use the same "
-                "options to resume it, or another --out / --split",
+                path, job.split, f"this split was started with other settings ({shown}); use "
+                "the same options to resume or extend it, or another --out / --split",
             )  # fmt: skip
         merged = {**(stored or {}), job.split: settings}
     else:
         merged = {job.split: settings}
     write_text(path, json.dumps(merged, indent=1, sort_keys=True))
+
+
+def _differences(a: dict, b: dict, prefix: str = "") -> list[str]:
+    """The dotted keys whose values differ between two settings dicts."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out += _differences(x, y, f"{prefix}{key}.")
+        elif x != y:
+            out.append(prefix + key)
+    return out
+
+
+def _at(settings: dict, dotted: str):
+    for part in dotted.split("."):
+        settings = settings.get(part) if isinstance(settings, dict) else None
+    return settings
 
 
 # ------------------------------------------------------------------------------ per image

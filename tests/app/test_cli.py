@@ -182,3 +182,25 @@ def test_visualize_writes_the_pictures(tiny_run, toy_root, tmp_path):
     assert result.exit_code == 0, result.output
     for name in ("input", "overlay", "correspondences"):
         assert read_rgb(tmp_path / "fig" / f"{name}.png").shape == (240, 320, 3)
+
+
+def test_a_dataset_with_another_model_is_warned_about_and_refused_with_strict(
+    tiny_run, toy_root, toy_copy, tmp_path
+):
+    """The run was trained on the toy's object 1; a dataset whose object 1 is another model
+    (here the toy's object 2) is estimated with a warning, and refused with --strict."""
+    import shutil
+
+    for folder in ("models", "models_eval"):
+        shutil.copy(toy_copy / folder / "obj_000002.ply", toy_copy / folder / "obj_000001.ply")
+    args = ["estimate", "--run", str(tiny_run), "--dataset", str(toy_copy), "--out",
+            str(tmp_path / "r_toy-test.csv")]  # fmt: skip
+    warned = runner.invoke(app, args)
+    assert warned.exit_code == 0, warned.output
+    assert "warning: obj_id 1 of" in warned.stderr and "is not the model" in warned.stderr
+    strict = runner.invoke(app, [*args[:-1], str(tmp_path / "s_toy-test.csv"), "--strict"])
+    assert strict.exit_code == 2 and "is not the model" in strict.stderr
+    assert not (tmp_path / "s_toy-test.csv").exists()
+    same = runner.invoke(app, ["estimate", "--run", str(tiny_run), "--dataset", str(toy_root),
+                               "--out", str(tmp_path / "t_toy-test.csv")])  # fmt: skip
+    assert "warning" not in same.stderr

@@ -26,3 +26,26 @@ def test_error_message_is_one_line_with_file_and_field(tmp_path):
     err = DataError(tmp_path / "x.json", '"3".cam_K', "expected 9 numbers, got 6")
     assert str(err) == f'{tmp_path / "x.json"}: "3".cam_K: expected 9 numbers, got 6'
     assert str(DataError("a.png", None, "image not found")) == "a.png: image not found"
+
+
+def test_written_files_get_the_mode_of_a_plain_open(tmp_path):
+    """mkstemp makes its files 0600: an atomic write must not leave datasets and results
+    unreadable by collaborators (0644 under umask 022, and the umask is honoured)."""
+    import os
+    import stat
+
+    import numpy as np
+
+    old = os.umask(0o022)
+    try:
+        write_text(tmp_path / "a.json", "{}")
+        write_rgb(tmp_path / "sub" / "b.png", np.zeros((2, 2, 3), np.uint8))
+        os.umask(0o077)
+        write_text(tmp_path / "private.json", "{}")
+    finally:
+        os.umask(old)
+    mode = lambda p: stat.S_IMODE(p.stat().st_mode)  # noqa: E731
+    assert mode(tmp_path / "a.json") == 0o644
+    assert mode(tmp_path / "sub" / "b.png") == 0o644
+    assert mode(tmp_path / "sub") == 0o755
+    assert mode(tmp_path / "private.json") == 0o600

@@ -89,9 +89,47 @@ def test_cli_writes_scores_and_tables(tmp_path):
     )  # fmt: skip
     assert result.exit_code == 0, result.output
     assert "bop19_average_recall               0.7180" in result.stdout
-    scores = json.loads((tmp_path / "scores_bop19.json").read_text())
+    folder = tmp_path / "harnesscheck_lmo-test"  # OUT/RESULT_NAME, as the toolkit
+    scores = json.loads((folder / "scores_bop19.json").read_text())
     assert scores["bop19_average_recall"] == 0.718
-    rows = json.loads((tmp_path / "per_object.json").read_text())
+    rows = json.loads((folder / "per_object.json").read_text())
     assert [r["obj_id"] for r in rows] == ["1", "5", "6", "8"]
     assert np.isclose(rows[3]["ar"], 0.0)
-    assert (tmp_path / "per_visibility.md").read_text().startswith("| visibility |")
+    assert (folder / "per_visibility.md").read_text().startswith("| visibility |")
+
+
+def test_the_file_name_says_dataset_and_split_and_a_mismatch_is_refused(toy_root, tmp_path):
+    """As the toolkit: the name gives dataset, split and split type; a BOP dataset name of
+    another image size than the folder's (LM-O's 640×480 for the 320×240 toy) is refused."""
+    from ncf.bop.results import Estimate, write_results
+
+    rows = [Estimate(1, 0, 1, 1.0, np.eye(3), np.array([0.0, 0.0, 500.0]), 0.1)]
+    for name in ("x_lmo-test.csv", "results.csv", "y_toy-test.csv"):
+        write_results(tmp_path / name, rows)
+    runner = CliRunner()
+
+    def run(*args):
+        return runner.invoke(app, ["evaluate", "--dataset", str(toy_root), "--out",
+                                   str(tmp_path / "eval"), *args])  # fmt: skip
+
+    wrong = run("--results", str(tmp_path / "x_lmo-test.csv"))
+    assert wrong.exit_code == 2 and "dataset lmo (640×480)" in wrong.stderr
+    assert "320×240" in wrong.stderr and not (tmp_path / "eval").exists()
+    plain = run("--results", str(tmp_path / "results.csv"))
+    assert plain.exit_code == 2 and "METHOD_DATASET-SPLIT" in plain.stderr
+    forced = run("--results", str(tmp_path / "results.csv"), "--dataset-name", "toy",
+                 "--split", "test")  # fmt: skip
+    assert forced.exit_code == 0, forced.output
+    ok = run("--results", str(tmp_path / "y_toy-test.csv"))
+    assert ok.exit_code == 0, ok.output
+    assert sorted(p.name for p in (tmp_path / "eval").iterdir()) == ["results", "y_toy-test"]
+
+
+def test_a_split_type_in_the_name_is_the_split_folder():
+    from ncf.eval.params import parse_result_filename
+
+    name = parse_result_filename("my-method_tless-test-primesense_v2.csv")
+    assert (name.method, name.dataset, name.split_folder) == ("my-method", "tless",
+                                                              "test_primesense")  # fmt: skip
+    with pytest.raises(ValueError):
+        parse_result_filename("nounderscore.csv")

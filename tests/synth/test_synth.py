@@ -98,12 +98,31 @@ def test_an_interrupted_run_resumes_to_the_same_result(synth_root, tmp_path):
     assert filecmp.cmp(out / "test_targets_bop19.json", synth_root / "test_targets_bop19.json")
 
 
-def test_resuming_with_other_settings_is_refused(synth_root, tmp_path):
+def test_resuming_with_other_settings_is_refused_naming_the_setting(synth_root, tmp_path):
     out = Path(shutil.copytree(synth_root, tmp_path / "copy"))
-    with pytest.raises(Exception, match="other settings"):
+    with pytest.raises(Exception, match=r"other settings \(seed: 3 before, 9 now\)"):
         synthesize(job(out, seed=9), None)
+    other = SynthConfig(width=160, height=120, depth_range=(250.0, 600.0))
+    with pytest.raises(Exception, match=r"config\.depth_range: \[250.0, 500.0\] before"):
+        synthesize(job(out, config=other), None)
+    with pytest.raises(Exception, match="num_images: 6 before, 3 now"):
+        synthesize(job(out, num_images=3), None)
     settings = json.loads((out / "synth_config.json").read_text())
     assert settings["test"]["seed"] == 3
+
+
+def test_a_split_is_extended_with_more_images_of_the_same_settings(synth_root, tmp_path):
+    out = Path(shutil.copytree(synth_root, tmp_path / "copy"))
+    counts = synthesize(job(out, num_images=9), None)
+    assert counts["resumed_images"] == 4 and counts["images"] == 5  # scene 1 completed, scene 2
+    straight = tmp_path / "straight"
+    synthesize(job(straight, num_images=9), None)
+    assert tree(out) == tree(straight)  # the same bytes as a split made at that size
+
+
+def test_models_of_a_dataset_root_are_suggested(toy_root):
+    with pytest.raises(Exception, match=r"did you mean .*/models\?"):
+        synthesize(job(toy_root / "x"), toy_root)
 
 
 def test_a_test_split_covers_every_visibility_bin(tmp_path):

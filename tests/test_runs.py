@@ -1,0 +1,116 @@
+"""A run folder is self-contained: it estimates, draws and resumes without its dataset."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ncf.app.cli import app
+from ncf.errors import DataError
+from ncf.runs import Run
+
+runner = CliRunner()
+
+
+@pytest.fixture
+def moved(tiny_run, toy_root, tmp_path):
+    """A copy of the run and of its training dataset; the dataset copy is what the run's config
+    names, and it is deleted: only the run folder is left."""
+    data = shutil.copytree(toy_root, tmp_path / "data")
+    run = shutil.copytree(tiny_run, tmp_path / "run")
+    config = run / "config.json"
+    content = json.loads(config.read_text())
+    content["train"]["dataset"] = str(data)
+    config.write_text(json.dumps(content))
+    image = tmp_path / "image.png"
+    shutil.copy(next((data / "test" / "000001" / "rgb").iterdir()), image)
+    shutil.rmtree(data)
+    return run, image
+
+
+def test_a_run_without_its_dataset_estimates_and_draws(moved, tmp_path):
+    run, image = moved
+    args = ["estimate", "--run", str(run), "--image", str(image), "--K", "300,300,160,120",
+            "--json", str(tmp_path / "p.json"), "--overlay", str(tmp_path / "o.png")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "p.json").read_text())["obj_id"] == 1
+    assert (tmp_path / "o.png").stat().st_size > 1000
+    result = runner.invoke(app, ["visualize", "--run", str(run), "--image", str(image), "--K",
+                                 "300,300,160,120", "--out", str(tmp_path / "fig")])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "fig" / "overlay.png").is_file()
+
+
+def test_a_failing_overlay_writes_no_json(moved, tmp_path):
+    run, image = moved
+    (run / "objects" / "obj_000001.ply").write_bytes(b"not a ply")
+    args = ["estimate", "--run", str(run), "--image", str(image), "--K", "300,300,160,120",
+            "--json", str(tmp_path / "p.json"), "--overlay", str(tmp_path / "o.png")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2 and "obj_000001.ply" in result.output
+    assert not (tmp_path / "p.json").exists()
+
+
+def test_the_run_records_what_inference_needs(tiny_run, toy_root):
+    from ncf.bop import BopDataset
+
+    run = Run.read(tiny_run)
+    info = run.models_info()[1]
+    assert info.diameter == pytest.approx(BopDataset(toy_root).models_info()[1].diameter)
+    mesh = run.load_model(1)
+    np.testing.assert_allclose(mesh.vertices, BopDataset(toy_root).load_model(1).vertices)
+    near, far = run.objects[1].depth_range
+    z = [g.cam_t_obj[2] for gts in BopDataset(toy_root).scene("test", 1).gt.values()
+         for g in gts if g.obj_id == 1]  # fmt: skip
+    assert near < min(z) and far > max(z)
+    assert run.trained_steps() == 20
+
+
+def test_a_copied_run_resumes_with_more_steps(tiny_run, toy_root, tmp_path):
+    from ncf.config import SampleConfig, TrainConfig
+    from ncf.training.loop import train
+
+    run = shutil.copytree(tiny_run, tmp_path / "run")
+    samples = SampleConfig(near_surface=600, in_sphere=100, in_frustum=100, inside=150, outside=150)
+    cfg = TrainConfig(dataset=str(toy_root), split="test", obj_ids=(1,), out=str(run),
+                      preset="tiny", steps=24, batch_size=2, lr=1e-3, optimizer="adam",
+                      checkpoint_every=20, samples=samples, augment=False)  # fmt: skip
+    logs = train(cfg, resume=True)
+    assert [log.step for log in logs] == [21, 22, 23, 24]
+    assert Run.read(run).trained_steps() == 24
+
+
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        (lambda run: (run / "config.json").unlink(), "config.json: not found"),
+        (lambda run: (run / "config.json").write_text("{"), "config.json: not JSON"),
+        (lambda run: (run / "config.json").write_text("[1]"), "not a run config"),
+        (lambda run: (run / "config.json").write_text('{"format": 1}'), "format 1"),
+        (lambda run: (run / "weights.safetensors").write_bytes(b"x" * 10), "not a safetensors"),
+        (lambda run: (run / "weights.safetensors").unlink(), "weights.safetensors: not found"),
+        (lambda run: (run / "objects" / "models_info.json").write_text("{"), "models_info.json"),
+    ],
+)
+def test_a_damaged_run_is_one_line_naming_the_file(tiny_run, toy_root, tmp_path, damage,
+                                                  message):  # fmt: skip
+    run = shutil.copytree(tiny_run, tmp_path / "run")
+    damage(run)
+    args = ["estimate", "--run", str(run), "--dataset", str(toy_root), "--out",
+            str(tmp_path / "x_toy-test.csv")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2, result.output
+    (line,) = result.output.strip().splitlines()
+    assert line.startswith("error: ") and message in line
+
+
+def test_a_config_with_a_field_of_the_wrong_type_is_refused(tiny_run, tmp_path):
+    run = shutil.copytree(tiny_run, tmp_path / "run")
+    content = json.loads((run / "config.json").read_text())
+    content["objects"]["1"]["coord_half"] = "wide"
+    (run / "config.json").write_text(json.dumps(content))
+    with pytest.raises(DataError, match="objects"):
+        Run.read(run)
