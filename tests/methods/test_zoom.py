@@ -20,7 +20,8 @@ SAMPLES = ZoomSampleConfig(near_surface=600, in_sphere=100, in_ball=200, inside=
 def zoom_config(root, out, **kwargs) -> TrainConfig:
     fields = dict(dataset=str(root), split="test", obj_ids=(1, 2), out=str(out),
                   preset="zoom-tiny", steps=6, batch_size=2, lr=1e-3, optimizer="adam",
-                  checkpoint_every=3, log_every=1, zoom_samples=SAMPLES, roll_deg=180.0)  # fmt: skip
+                  checkpoint_every=3, log_every=1, zoom_samples=SAMPLES,
+                  roll_deg=180.0)  # fmt: skip
     return TrainConfig(**{**fields, **kwargs})
 
 
@@ -138,8 +139,8 @@ def test_a_planted_zoom_field_gives_the_exact_pose(zoom_run, toy_root):
         return sdf, (pts_cam - gt.cam_t_obj) @ gt.cam_R_obj, np.ones(len(pts_cam), bool)
 
     estimator.field = field
-    box = [b for b in GtDetections(data, "test").detect(1, im_id, None, None)[0]
-           if b.obj_id == gt.obj_id][0]  # fmt: skip
+    box = next(b for b in GtDetections(data, "test").detect(1, im_id, None, None)[0]
+               if b.obj_id == gt.obj_id)  # fmt: skip
     (result,) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, gt.obj_id,
                                    boxes=[box])  # fmt: skip
     assert result.has_pose and result.num_correspondences > 30
