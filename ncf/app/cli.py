@@ -214,13 +214,8 @@ def train_command(
     from ncf.training.loop import train
 
     cfg = build(TrainConfig, options)
-    bars: dict = {}
-
-    def preparing(split: str, done: int, total: int) -> None:  # closes itself at the total
-        bars.setdefault(split, Progress.factory(f"cache {split}", total, "instance"))(done)
-
     with Progress("train", "step", None if cfg.epochs else cfg.steps) as bar:
-        logs = train(cfg, resume=resume, progress=bar.step, preparing=preparing)
+        logs = train(cfg, resume, bar.step, Progress.named("cache", "instance"))
     last = logs[-1] if logs else None
     typer.echo(f"step {last.step}: loss {last.loss:.4f} in {last.seconds:.0f} s; run in "
                f"{cfg.out}" if last else f"nothing to do: {cfg.out} is at step {cfg.steps}")
@@ -337,13 +332,15 @@ def demo_command(
     runs: Annotated[Path | None, typer.Option(
         help="Use the runs in this folder instead of the shipped ones.")] = None,
     workers: Annotated[int, typer.Option(min=1, help="Rendering processes.")] = 2,
+    test_seed: Annotated[int | None, typer.Option(
+        help="Draw the test split with this seed (default: the recipe's, 12).")] = None,
 ) -> None:  # fmt: skip
     """The whole method on the built-in objects: synthesise an occluded test split, estimate
     with NCF and both baselines, evaluate (BOP), analyse occlusion, write report.html."""
     from ncf.app.demo import run_demo
 
     run_demo(out, train=train, runs_dir=runs, workers=workers, say=typer.echo,
-             progress_factory=Progress.factory)  # fmt: skip
+             progress_factory=Progress.factory, test_seed=test_seed)  # fmt: skip
 
 
 def main() -> None:

@@ -1,19 +1,22 @@
 """``ncf demo``: the whole method on the built-in objects, from nothing to a report.
 
-Synthesises an occluded test split of the four built-in objects, estimates every target with
-NCF and both 2D-3D baselines (weights shipped in ``ncf/weights``, trained by :func:`train_models`
-— the recipe ``experiments/builtin_benchmark.sh`` runs), evaluates them with the BOP metrics,
-runs the occlusion analyses and writes ``report.html``. Every step is resumable: rerunning
-continues where an interrupted run stopped.
+Synthesises an occluded test split of the four built-in objects (any seed: the scores must hold
+on every draw of the distribution), estimates every target with NCF and both 2D-3D baselines
+(the runs shipped in ``ncf/weights``, trained by :func:`train_models` — what
+``experiments/train_demo_weights.sh`` runs), evaluates them with the BOP metrics, runs the
+occlusion analyses and writes ``report.html``. Zoom-mode runs look through the shipped detector;
+an extra row gives NCF through the GT boxes (an oracle: what a perfect detector would give).
+Every step is resumable: rerunning continues where an interrupted run stopped.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ncf.config import SampleConfig
+from ncf.config import TrainConfig
 from ncf.runs import Run
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
@@ -22,6 +25,19 @@ WEIGHTS = Path(__file__).resolve().parent.parent / "weights"
 METHODS = ("ncf", "bl-full", "bl-visib")
 OBJECTS = (1, 2, 3, 4)
 METHOD_NAMES = {"ncf": "NCF", "bl-full": "BL-full", "bl-visib": "BL-visib"}
+
+
+POSE_TRAINING = TrainConfig(
+    dataset="", split="", obj_ids=OBJECTS, out="", preset="zoom", steps=30_000, batch_size=16,
+    lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=500, precision="bf16",
+    roll_deg=180.0, val_every=1250, val_examples=48, val_poses=48, checkpoint_every=625,
+    log_every=50,
+)
+DETECTOR_TRAINING = TrainConfig(
+    dataset="", split="", obj_ids=OBJECTS, out="", preset="detector", method="detector",
+    steps=8_000, batch_size=16, lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=300,
+    precision="bf16", val_every=500, val_examples=64, checkpoint_every=250, log_every=50,
+)
 
 
 @dataclass(frozen=True)
@@ -36,18 +52,16 @@ class DemoRecipe:
     """Radians: the objects are seen from the upper hemisphere (as in LM / LM-O), any roll."""
     test_images: int = 100
     test_seed: int = 12
-    train_images: int = 1500
-    train_seed: int = 10
-    val_images: int = 40
-    val_seed: int = 11
-    preset: str = "tiny"
-    steps: int = 1500
-    batch_size: int = 4
-    lr: float = 1e-3
-    optimizer: str = "adam"
-    precision: str = "bf16"
-    roll_deg: float = 0.0
-    """Camera-roll augmentation of the training images (TrainConfig.roll_deg)."""
+    train_split: str = "train_big"
+    train_images: int = 10_000
+    train_seed: int = 20
+    val_split: str = "val_zoom"
+    val_images: int = 200
+    val_seed: int = 13
+    pose: TrainConfig = POSE_TRAINING
+    """The pose methods' training (NCF, BL-full and BL-visib alike: the same budget)."""
+    detector: TrainConfig = DETECTOR_TRAINING
+    """The detection stage's training."""
 
     def synth_config(self) -> SynthConfig:
         return SynthConfig(
@@ -57,6 +71,10 @@ class DemoRecipe:
             azimuth_range=self.azimuth_range,
             elevation_range=self.elevation_range,
         )
+
+    def test_split(self, seed: int | None = None) -> str:
+        """The test split's folder: ``test`` for the default seed, ``test<seed>`` for others."""
+        return "test" if seed in (None, self.test_seed) else f"test{seed}"
 
 
 def synthesize_split(
@@ -70,37 +88,36 @@ def synthesize_split(
     return out
 
 
-def run_name(method: str, obj_id: int) -> str:
-    """The folder name of a demo run trained by :func:`train_models`."""
-    return f"{method}_obj{obj_id:02d}"
+def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
+                     ) -> dict[str, TrainConfig]:  # fmt: skip
+    """run name → the config that trains it: one run per method for all four objects, and the
+    detector."""
+    common = {"dataset": str(data), "split": recipe.train_split, "val_split": recipe.val_split}
+    configs = {
+        method: dataclasses.replace(recipe.pose, method=method, out=str(runs / method), **common)
+        for method in METHODS
+    }
+    configs["detector"] = dataclasses.replace(recipe.detector, out=str(runs / "detector"),
+                                              **common)  # fmt: skip
+    return configs
 
 
 def train_models(
     data: Path,
     runs: Path,
     recipe: DemoRecipe = DemoRecipe(),
-    methods: tuple[str, ...] = METHODS,
-    objects: tuple[int, ...] = OBJECTS,
+    names: tuple[str, ...] = (*METHODS, "detector"),
     progress: Callable[[str, int, int], None] = lambda name, step, total: None,
 ) -> dict[str, Path]:
-    """Trains (or resumes) every (method, object) run of the recipe on ``data``'s train split."""
-    from ncf.config import TrainConfig
+    """Trains (or resumes) the recipe's runs ``names`` on ``data``'s training split."""
     from ncf.training.loop import train
 
     done = {}
-    for method in methods:
-        for obj_id in objects:
-            name = run_name(method, obj_id)
-            cfg = TrainConfig(
-                dataset=str(data), split="train_synth", obj_ids=(obj_id,), out=str(runs / name),
-                preset=recipe.preset, method=method, steps=recipe.steps,
-                batch_size=recipe.batch_size, lr=recipe.lr, optimizer=recipe.optimizer,
-                precision=recipe.precision, val_split="val_synth", val_every=500,
-                checkpoint_every=250, samples=SampleConfig(), roll_deg=recipe.roll_deg,
-            )  # fmt: skip
+    for name, cfg in training_configs(data, runs, recipe).items():
+        if name in names:
             total = cfg.steps
             train(cfg, resume=True, progress=lambda log, n=name, k=total: progress(n, log.step, k))
-            done[name] = runs / name
+            done[name] = Path(cfg.out)
     return done
 
 
@@ -142,78 +159,99 @@ def run_demo(
     workers: int = 2,
     say: Callable[[str], None] = lambda line: None,
     progress_factory=None,
+    test_seed: int | None = None,
 ) -> DemoResult:
-    """Data → (training) → estimates of the three methods → BOP evaluation → analyses → report.
+    """Data → (training) → estimates of every method → BOP evaluation → analyses → report.
 
     Args:
         train: retrain every model from scratch with ``recipe`` instead of the shipped weights.
-        runs_dir: use the runs in this folder (named like the shipped ones) instead.
+        runs_dir: use the runs in this folder instead.
         say: receives one line per stage (the CLI prints them).
         progress_factory: (description, total) → a callable(done) for progress bars, or None.
+        test_seed: draw the test split with this seed (default: the recipe's).
     """
-    from ncf.app.commands import load_estimators
-    from ncf.app.report import DemoMethod, write_report
+    from ncf.app.commands import load_runs
+    from ncf.app.report import ORACLE, DemoMethod, write_report
     from ncf.eval import analysis
-    from ncf.eval.evaluate import evaluate, write_evaluation
+    from ncf.eval.evaluate import evaluate, evaluate_detections_to_folder, write_evaluation
+    from ncf.inference.detections import GtDetections
     from ncf.inference.split import estimate_split
 
-    out = Path(out)
-    data = out / "data"
+    out, seed = Path(out), recipe.test_seed if test_seed is None else test_seed
+    data, split = out / "data", recipe.test_split(seed)
 
     def bar(description: str, total: int):
         return progress_factory(description, total) if progress_factory else (lambda *done: None)
 
-    say(f"1. synthesising {recipe.test_images} occluded test images of the built-in objects")
-    synthesize_split(data, "test", recipe.test_images, recipe.test_seed, recipe, workers,
+    say(f"1. synthesising {recipe.test_images} occluded test images of the built-in objects "
+        f"(seed {seed}) → {data / split}")  # fmt: skip
+    synthesize_split(data, split, recipe.test_images, seed, recipe, workers,
                      bar("synth test", recipe.test_images))  # fmt: skip
     if train:
-        say(f"   training data: {recipe.train_images} + {recipe.val_images} images")
-        synthesize_split(data, "train_synth", recipe.train_images, recipe.train_seed, recipe,
-                         workers, bar("synth train", recipe.train_images))  # fmt: skip
-        synthesize_split(data, "val_synth", recipe.val_images, recipe.val_seed, recipe, workers)
-        say(f"2. training {len(METHODS) * len(OBJECTS)} models ({recipe.preset} preset, "
-            f"{recipe.steps} steps each) in {out / 'runs'}")  # fmt: skip
+        splits = ((recipe.train_split, recipe.train_images, recipe.train_seed),
+                  (recipe.val_split, recipe.val_images, recipe.val_seed))  # fmt: skip
+        for name, images, seed_of in splits:
+            say(f"   training data: {name}, {images} images")
+            synthesize_split(data, name, images, seed_of, recipe, workers, bar(name, images))
+        say(f"2. training {len(METHODS) + 1} models in {out / 'runs'} (hours on a CPU)")
         train_models(data, out / "runs", recipe)
-        runs = find_runs(out / "runs")
-    else:
-        runs = find_runs(runs_dir)
-        count = sum(len(v) for v in runs.values())
-        say(f"2. using the {count} models in {runs_dir or WEIGHTS}")
-    if not runs:
+        runs_dir = out / "runs"
+    runs = find_runs(runs_dir)
+    say(f"2. using the runs in {runs_dir or WEIGHTS}: "
+        + ", ".join(f"{m} ({len(r)})" for m, r in sorted(runs.items())))  # fmt: skip
+    if not set(runs) & set(METHODS):
         from ncf.errors import DataError
 
         raise DataError(runs_dir or WEIGHTS, None, "no runs found; run `ncf demo --train`")
+    detector_paths = [r.path for r in runs.get("detector", [])]
+    _, detector = load_runs(detector_paths) if detector_paths else ({}, None)
+    if detector is not None:
+        from ncf.app.commands import detect
+
+        boxes = out / "detections" / f"detector_demo-{split}.json"
+        detect(detector.run.path, boxes, data, split)
+        summary = evaluate_detections_to_folder(data, boxes, out / "eval" / "detector", split)
+        say("   " + summary.replace("\n", "\n   "))
+    rows = [(m, METHOD_NAMES[m], detector) for m in METHODS if m in runs]
+    if any(run.model.zoom is not None for run in runs.get("ncf", [])):
+        rows.append(("ncf", ORACLE, GtDetections(_dataset(data), split)))
     methods: dict[str, DemoMethod] = {}
-    for method in METHODS:
-        if method not in runs:
-            continue
-        estimators = load_estimators([run.path for run in runs[method]])
-        name = METHOD_NAMES[method]
-        csv = out / "results" / f"{method.replace('-', '')}_demo-test.csv"
+    for method, name, source in rows:
+        estimators, _ = load_runs([run.path for run in runs[method]])
+        slug = _slug(name)
+        csv = out / "results" / f"{slug.replace('-', '')}_demo-{split}.csv"
         say(f"3. estimating with {name} ({len(estimators)} objects) → {csv}")
-        estimate_split(estimators, data, "test", csv, depth_range=recipe.depth_range,
-                       correspondences_dir=out / "correspondences" / method,
-                       progress=bar(f"estimate {name}", recipe.test_images))  # fmt: skip
-        evaluation = evaluate(data, "test", csv)
-        write_evaluation(out / "eval" / method, evaluation)
-        methods[name] = DemoMethod(estimators, evaluation, recipe_of(runs[method]))
+        needs = any(e.needs_boxes for e in estimators.values())
+        estimate_split(estimators, data, split, csv, depth_range=recipe.depth_range,
+                       correspondences_dir=out / "correspondences" / slug,
+                       progress=bar(f"estimate {name}", recipe.test_images),
+                       detections=source if needs else None)  # fmt: skip
+        evaluation = evaluate(data, split, csv)
+        write_evaluation(out / "eval" / slug, evaluation)
+        methods[name] = DemoMethod(estimators, evaluation, recipe_of(runs[method]),
+                                   source if needs else None)  # fmt: skip
         ar = evaluation.scores.get("bop19_average_recall", float("nan"))
         say(f"   {name}: AR {ar:.3f}")
     say("4. occlusion analyses and the report")
     evaluations = {name: m.evaluation for name, m in methods.items()}
-    diameters = {i: m.diameter for i, m in _infos(data).items()}
+    diameters = {i: m.diameter for i, m in _dataset(data).models_info("models_eval").items()}
     mssd = analysis.mssd_by_visibility(evaluations, diameters)
     inliers = {
-        METHOD_NAMES[m]: analysis.inlier_fractions(data, "test", out / "correspondences" / m)
-        for m in METHODS
-        if (out / "correspondences" / m).is_dir()
+        name: analysis.inlier_fractions(data, split, out / "correspondences" / _slug(name))
+        for name in methods
+        if (out / "correspondences" / _slug(name)).is_dir()
     }
-    report = write_report(out, data, methods, mssd, inliers, recipe)
+    report = write_report(out, data, methods, mssd, inliers, recipe, split)
     say(f"done: open {report}")
     return DemoResult(out, report, {k: v.scores for k, v in evaluations.items()})
 
 
-def _infos(data: Path):
+def _slug(name: str) -> str:
+    """A method's display name as a file name: ``NCF, GT boxes`` → ``ncf-gt-boxes``."""
+    return "-".join("".join(c if c.isalnum() else " " for c in name.lower()).split())
+
+
+def _dataset(data: Path):
     from ncf.bop import BopDataset
 
-    return BopDataset(data).models_info("models_eval")
+    return BopDataset(data)

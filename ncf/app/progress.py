@@ -91,6 +91,17 @@ class Progress:
             self._line()
 
     @staticmethod
+    def named(description: str, unit: str):
+        """A callable(name, done, total) with one progress per name, each closing itself at
+        its total (e.g. the preparation of a training and a validation split)."""
+        bars: dict = {}
+
+        def update(name: str, done: int, total: int) -> None:
+            bars.setdefault(name, Progress.factory(f"{description} {name}", total, unit))(done)
+
+        return update
+
+    @staticmethod
     def factory(description: str, total: int | None = None, unit: str = "item"):
         """A callable(done, total=None) that reports progress (for library functions that
         take a progress callback); the bar closes when the total is reached."""

@@ -16,6 +16,7 @@ from ncf.bop.images import write_rgb
 from ncf.bop.records import TARGET_MIN_VISIB_FRACT
 from ncf.eval import analysis
 from ncf.eval.evaluate import Evaluation
+from ncf.inference.detections import DetectionSource
 from ncf.inference.estimate import PoseEstimator
 from ncf.viz.overlay import pose_overlay
 
@@ -27,6 +28,8 @@ SCORE_COLUMNS = (
     ("Time (s)", "bop19_average_time_per_image"),
 )
 GALLERY_VISIBILITY = (1.0, 0.75, 0.5, 0.3)
+ORACLE = "NCF, GT boxes"
+"""The report's row of NCF looking through the GT boxes (an oracle)."""
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
@@ -75,6 +78,20 @@ def object_table(evaluations: dict, names: dict[int, str]) -> str:
     return f"<table><tr><th>Object</th>{head}</tr>{''.join(body)}</table>"
 
 
+def visibility_table(evaluations: dict) -> str:
+    """HTML table: AR per visible-fraction bin (rows) for each method (columns)."""
+    methods = list(evaluations)
+    bins = [r["visibility"] for r in next(iter(evaluations.values())).per_visibility]
+    head = "".join(f"<th>{html.escape(m)}</th>" for m in methods)
+    body = []
+    for i, label in enumerate(bins):
+        first = next(iter(evaluations.values())).per_visibility[i]
+        cells = "".join(f"<td>{_fmt(evaluations[m].per_visibility[i]['ar'])}</td>"
+                        for m in methods)  # fmt: skip
+        body.append(f"<tr><td>{label} ({first['instances']})</td>{cells}</tr>")
+    return f"<table><tr><th>Visible (instances)</th>{head}</tr>{''.join(body)}</table>"
+
+
 def occlusion_plot(path: Path, mssd: dict, inliers: dict) -> None:
     """Two panels against the visible fraction: correspondence inlier fraction and the mean
     MSSD error relative to the diameter, one line per method (the paper's Fig. 3)."""
@@ -107,14 +124,14 @@ def occlusion_plot(path: Path, mssd: dict, inliers: dict) -> None:
 
 
 def pick_gallery(
-    data: Path, obj_ids: set[int], count: int = 4
+    data: Path, obj_ids: set[int], count: int = 4, split: str = "test"
 ) -> list[tuple[int, int, int, float]]:
     """(scene_id, im_id, gt_id, visib_fract) of test instances whose visible fractions are
     nearest to GALLERY_VISIBILITY, one per image."""
     dataset = BopDataset(data)
     candidates = []
-    for scene_id in dataset.scene_ids("test"):
-        scene = dataset.scene("test", scene_id)
+    for scene_id in dataset.scene_ids(split):
+        scene = dataset.scene(split, scene_id)
         for im_id, gts in (scene.gt or {}).items():
             for gt_id, gt in enumerate(gts):
                 fract = scene.gt_info[im_id][gt_id].visib_fract
@@ -139,10 +156,18 @@ class DemoMethod:
     estimators: dict[int, PoseEstimator]
     evaluation: Evaluation
     trained: dict
+    detections: DetectionSource | None = None
+    """Where its zoom-mode runs get their boxes (None for full-image runs)."""
+
+    def boxes(self, scene_id: int, im_id: int, rgb, K, obj_id: int) -> list:
+        if self.detections is None:
+            return []
+        found = self.detections.detect(scene_id, im_id, rgb, K)[0]
+        return [d for d in found if d.obj_id == obj_id]
 
 
 def gallery(out: Path, data: Path, methods: dict[str, DemoMethod],
-            depth_range: tuple[float, float]) -> str:  # fmt: skip
+            depth_range: tuple[float, float], split: str = "test") -> str:  # fmt: skip
     """Writes the gallery images under out/gallery and returns its HTML: for each picked
     instance, the pictures of the first method (the field's surface where it has one) and the
     pose overlays of the others."""
@@ -152,14 +177,14 @@ def gallery(out: Path, data: Path, methods: dict[str, DemoMethod],
     names = list(methods)
     first, others = methods[names[0]], names[1:]
     parts = []
-    for scene_id, im_id, gt_id, fract in pick_gallery(data, set(first.estimators)):
-        scene = dataset.scene("test", scene_id)
+    for scene_id, im_id, gt_id, fract in pick_gallery(data, set(first.estimators), split=split):
+        scene = dataset.scene(split, scene_id)
         gt = scene.gt[im_id][gt_id]
         rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
         pose_gt = (gt.cam_R_obj, gt.cam_t_obj)
         folder = out / "gallery" / f"{scene_id:06d}_{im_id:06d}_{gt.obj_id:02d}"
         mesh = dataset.load_model(gt.obj_id)
-        boxes = _gt_boxes(data, scene_id, im_id, gt.obj_id)
+        boxes = first.boxes(scene_id, im_id, rgb, K, gt.obj_id)
         figures = write_figures(first.estimators[gt.obj_id], rgb, K, gt.obj_id, folder, mesh,
                                 pose_gt, depth_range, boxes)  # fmt: skip
         tiles = [("input", "input"), ("overlay", f"{names[0]} pose (red) vs GT (green)"),
@@ -170,8 +195,9 @@ def gallery(out: Path, data: Path, methods: dict[str, DemoMethod],
             estimator = methods[name].estimators.get(gt.obj_id)
             if estimator is None:
                 continue
+            theirs = methods[name].boxes(scene_id, im_id, rgb, K, gt.obj_id)
             result = estimator.estimate(rgb, K, gt.obj_id, depth_range=depth_range,
-                                        boxes=boxes)[0]  # fmt: skip
+                                        boxes=theirs)[0]  # fmt: skip
             pose = (result.cam_R_obj, result.cam_t_obj) if result.has_pose else None
             key = f"overlay_{_slug(name)}"
             path = folder / f"{key}.png"
@@ -197,15 +223,8 @@ def _slug(name: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in name.lower())
 
 
-def _gt_boxes(data: Path, scene_id: int, im_id: int, obj_id: int):
-    from ncf.inference.detections import GtDetections
-
-    found = GtDetections(BopDataset(data), "test").detect(scene_id, im_id, None, None)[0]
-    return [d for d in found if d.obj_id == obj_id]
-
-
 def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: dict,
-                 inliers: dict, recipe) -> Path:  # fmt: skip
+                 inliers: dict, recipe, split: str = "test") -> Path:  # fmt: skip
     """Writes out/report.html (+ occlusion.png and the gallery) and returns its path."""
     from ncf.synth.objects import builtin_objects
 
@@ -224,8 +243,8 @@ def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: di
     body = f"""
 <h1>NCF demo: 6DoF pose from one RGB image, built-in objects</h1>
 <p class="small">Models used: {html.escape(have)}; objects without a model count as missed.
-These CPU-trained models are weak (README, "Training status"): the numbers below are what they
-reach, not what the method reaches with the paper's training.</p>
+Zoom-mode runs look through the shipped detector; "{html.escape(ORACLE)}" looks through the GT
+boxes instead (an oracle: what a perfect detector would give).</p>
 <p class="small">{html.escape(settings)}. BOP'19 metrics computed by <code>ncf evaluate</code>
 (the official toolkit's numbers); time = wall time per image for all its objects on this
 machine.</p>
@@ -233,11 +252,13 @@ machine.</p>
 {method_table(evaluations)}
 <h2>Per object (AR)</h2>
 {object_table(evaluations, names)}
+<h2>Per visible fraction (AR)</h2>
+{visibility_table(evaluations)}
 <h2>Occlusion</h2>
 <img src="occlusion.png" alt="inlier fraction and MSSD recall against the visible fraction"
  style="max-width:100%">
 <h2>Gallery</h2>
-{gallery(out, data, methods, recipe.depth_range)}
+{gallery(out, data, methods, recipe.depth_range, split)}
 """
     page = (f'<!doctype html><html lang="en"><head><meta charset="utf-8"><title>NCF demo'
             f"</title><style>{_STYLE}</style></head><body>{body}</body></html>\n")  # fmt: skip
