@@ -3,16 +3,45 @@
 from __future__ import annotations
 
 import functools
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 import typer
+from typer.core import TyperGroup
+from typer.exceptions import TyperException
 
 from ncf import __version__
 from ncf.app.options import parse_pair
 from ncf.errors import DataError
+
+
+class OneLineErrors(TyperGroup):
+    """The command group whose usage errors (a bad option value, an unknown option) are one
+    line on stderr, ``error: ...`` naming the option, with exit code 2 — as every other bad
+    input — instead of a framed panel."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):  # fmt: skip
+        try:
+            result = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except TyperException as error:
+            if type(error).__name__ == "NoArgsIsHelpError":
+                typer.echo(error.ctx.get_help())
+                result = 0
+            elif hasattr(error, "format_message"):
+                typer.echo(f"error: {' '.join(error.format_message().split())}", err=True)
+                result = 2
+            else:
+                raise
+        except typer.Abort:
+            typer.echo("aborted", err=True)
+            result = 1
+        if not standalone_mode:
+            return result
+        sys.exit(result if isinstance(result, int) else 0)
 
 
 def fail(message: str) -> typer.Exit:

@@ -21,6 +21,7 @@ from ncf.app.arguments import (
     Image,
     Intrinsics,
     ObjId,
+    OneLineErrors,
     Runs,
     Split,
     Version,
@@ -34,6 +35,7 @@ from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob
 
 app = typer.Typer(
+    cls=OneLineErrors,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,

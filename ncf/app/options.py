@@ -25,16 +25,23 @@ import typer
 
 from ncf.errors import DataError
 
-#: Smallest allowed value of numeric fields (inclusive unless in POSITIVE); the rest need only be
-#: finite.
+#: Numeric fields must be finite and ≥ 0 (counts, sizes, lengths, angles) unless listed in
+#: SIGNED; these must be > 0, and these at least a given value.
+SIGNED: set[str] = set()
 MINIMUM: dict[str, float] = {
     "steps": 1, "batch_size": 1, "checkpoint_every": 1, "log_every": 1, "workers": 0,
     "val_every": 1, "val_examples": 0, "val_poses": 0, "warmup_steps": 0, "roll_deg": 0,
     "jitter_shift": 0, "jitter_scale": 0, "levels": 0, "iterations": 1, "chunk": 1,
     "min_inliers": 3, "seed": 0,
 }  # fmt: skip
-POSITIVE = {"lr", "step_mm", "threshold_mm", "threshold_px", "epochs"}
-MAXIMUM: dict[str, float] = {"roll_deg": 180.0, "levels": 4, "jitter_scale": 0.9}
+POSITIVE = {"lr", "step_mm", "threshold_mm", "threshold_px", "epochs", "per_view", "ball_radius",
+            "num_images", "scene_size", "width", "height", "supersample", "depth_scale",
+            "size", "fill", "cells", "depth_extent", "focal"}  # fmt: skip
+MAXIMUM: dict[str, float] = {
+    "roll_deg": 180.0, "levels": 4, "jitter_scale": 0.9, "occluded_share": 1.0,
+    "partial_view_share": 1.0, "ground_plane_share": 1.0, "photo_share": 1.0, "blur_share": 1.0,
+    "fill": 1.0,
+}  # fmt: skip
 OPEN_UNIT = {"confidence"}
 """Fields that must lie strictly between 0 and 1."""
 
@@ -140,33 +147,40 @@ def parse_pair(name: str, text: str, kind: Any) -> tuple:
     if name in DISTANCE_PAIRS:
         if not 0 < low < high:
             raise DataError(_option(name), None, f"need 0 < NEAR < FAR, got {text!r}")
+    elif name.rsplit(NESTED, 1)[-1] not in SIGNED_PAIRS and low < 0:
+        raise DataError(_option(name), None, f"need 0 ≤ LOW, got {text!r}")
     elif low > high:
         raise DataError(_option(name), None, f"need LOW ≤ HIGH, got {text!r}")
     return low, high
 
 
-#: Pairs of distances (mm) from the camera: 0 < near < far.
+#: Pairs of distances (mm) from the camera: 0 < near < far; pairs that may be negative (angles).
 DISTANCE_PAIRS = {"depth_range"}
+SIGNED_PAIRS = {"azimuth_range", "elevation_range"}
 
 
 def _option(name: str) -> str:
     return "--" + name.replace(NESTED, "-").replace("_", "-")
 
 
-def check_number(name: str, value: float) -> None:
-    """DataError naming ``--name`` when ``value`` is not finite or out of its range."""
+def check_number(name: str, value: float, option: str | None = None) -> None:
+    """DataError naming ``option`` (default ``--name``) when ``value`` is not finite or out of
+    the range of the field ``name``."""
+    option = option or _option(name)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return
     if not math.isfinite(value):
-        raise DataError(_option(name), None, f"must be a finite number, got {value}")
+        raise DataError(option, None, f"must be a finite number, got {value}")
     if name in POSITIVE and value <= 0:
-        raise DataError(_option(name), None, f"must be > 0, got {value:g}")
+        raise DataError(option, None, f"must be > 0, got {value:g}")
     if name in MINIMUM and value < MINIMUM[name]:
-        raise DataError(_option(name), None, f"must be ≥ {MINIMUM[name]:g}, got {value:g}")
+        raise DataError(option, None, f"must be ≥ {MINIMUM[name]:g}, got {value:g}")
+    if name not in SIGNED and value < 0:
+        raise DataError(option, None, f"must be ≥ 0, got {value:g}")
     if name in MAXIMUM and value > MAXIMUM[name]:
-        raise DataError(_option(name), None, f"must be ≤ {MAXIMUM[name]:g}, got {value:g}")
+        raise DataError(option, None, f"must be ≤ {MAXIMUM[name]:g}, got {value:g}")
     if name in OPEN_UNIT and not 0 < value < 1:
-        raise DataError(_option(name), None, f"must lie in (0, 1), got {value:g}")
+        raise DataError(option, None, f"must lie in (0, 1), got {value:g}")
 
 
 def parse_ids(name: str, text: str) -> tuple[int, ...]:
@@ -201,7 +215,7 @@ def build(cls: type, values: dict[str, Any], prefix: str = "", **fixed: Any) -> 
         elif _is_pair(kind) and value is not None:
             value = parse_pair(prefix + f.name, value, kind)
         elif value is not None:
-            check_number(f.name, value)
+            check_number(f.name, value, _option(prefix + f.name))
         kwargs[f.name] = value
     return cls(**kwargs)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ncf.bop import BopDataset, BopScene, ModelInfo
-from ncf.bop.images import image_size
+from ncf.bop.images import image_format, role_problem
 from ncf.bop.ply import read_ply
 from ncf.bop.records import VISIBILITY_BINS
 from ncf.errors import DataError
@@ -182,9 +182,13 @@ def _check_view(
     if image is None:
         report.problems.append(f"{scene.path}: image {im_id}: no rgb/ or gray/ image")
         return size
-    found = _guard(report, lambda: image_size(image))
-    if found is None:
+    header = _guard(report, lambda: image_format(image))
+    if header is None:
         return size
+    found = header[:2]
+    role = "rgb" if image.parent.name == "rgb" else "gray"
+    if (problem := role_problem(image, role, header[2])) is not None:
+        report.problems.append(problem)
     if size is None:
         size = found  # without camera.json, the first image fixes the size for the rest
     elif found != size:
@@ -203,10 +207,14 @@ def _check_view(
         summary.images_with_depth += folder == "depth"
         summary.instances_with_mask += folder == "mask"
         summary.instances_with_mask_visib += folder == "mask_visib"
-        other = _guard(report, lambda p=path: image_size(p))
-        if other is not None and other != size:
+        header = _guard(report, lambda p=path: image_format(p))
+        if header is None:
+            continue
+        if (problem := role_problem(path, folder, header[2])) is not None:
+            report.problems.append(problem)
+        if header[:2] != size:
             report.problems.append(
-                f"{path}: size: {other[0]}×{other[1]}, camera says {size[0]}×{size[1]}"
+                f"{path}: size: {header[0]}×{header[1]}, camera says {size[0]}×{size[1]}"
             )
     return size
 

@@ -27,6 +27,38 @@ def image_size(path: str | Path) -> tuple[int, int]:
         raise DataError(path, None, f"unreadable image: {err}") from None
 
 
+#: The pixel formats (PIL modes) each kind of BOP image may have: 8-bit colour, 8- or 16-bit
+#: gray, 16-bit (or float TIFF) depth, single-channel masks.
+ROLE_MODES = {
+    "rgb": ("RGB", "RGBA"),
+    "gray": ("L", "I;16", "I;16B", "I;16L", "I"),
+    "depth": ("I;16", "I;16B", "I;16L", "I", "F"),
+    "mask": ("L", "1", "P"),
+    "mask_visib": ("L", "1", "P"),
+}
+ROLE_WORDS = {"rgb": "8-bit RGB", "gray": "a gray image", "depth": "16-bit single-channel",
+              "mask": "8-bit single-channel", "mask_visib": "8-bit single-channel"}  # fmt: skip
+
+
+def image_format(path: str | Path) -> tuple[int, int, str]:
+    """(width, height, PIL mode) from the file header, without decoding the pixels."""
+    try:
+        with Image.open(path) as im:
+            return im.size[0], im.size[1], im.mode
+    except FileNotFoundError:
+        raise DataError(path, None, "image not found") from None
+    except (UnidentifiedImageError, OSError) as err:
+        raise DataError(path, None, f"unreadable image: {err}") from None
+
+
+def role_problem(path: str | Path, role: str, mode: str) -> str | None:
+    """A one-line problem when an image of ``role`` (rgb, gray, depth, mask, mask_visib) has
+    the wrong channels or bit depth, else None."""
+    if role in ROLE_MODES and mode not in ROLE_MODES[role]:
+        return f"{path}: format: {mode} image, a {role} image must be {ROLE_WORDS[role]}"
+    return None
+
+
 def _read(path: str | Path) -> np.ndarray:
     path = Path(path)
     if not path.is_file():

@@ -56,3 +56,23 @@ def test_a_broken_json_file_is_reported_and_the_rest_still_checked(toy_copy):
     report = check_dataset(toy_copy)
     assert any("scene_camera.json: malformed JSON" in p for p in report.problems)
     assert any("obj_000001.ply: model file not found" in p for p in report.problems)
+
+
+def test_every_image_is_checked_against_its_role(toy_copy):
+    """Size alone is not enough: an rgb image that is gray, a depth map of 8 bits, a mask of
+    three channels are each one line naming the file."""
+    from PIL import Image
+
+    scene = toy_copy / "test" / "000001"
+    rgb = next((scene / "rgb").iterdir())
+    Image.new("L", (320, 240)).save(rgb)
+    depth = scene / "depth" / "000001.png"
+    Image.new("L", (320, 240)).save(depth)
+    mask = scene / "mask" / "000002_000000.png"
+    Image.new("RGB", (320, 240)).save(mask)
+    report = check_dataset(toy_copy)
+    problems = "\n".join(report.problems)
+    assert f"{rgb}: format: L image, a rgb image must be 8-bit RGB" in problems
+    assert f"{depth}: format: L image, a depth image must be 16-bit single-channel" in problems
+    assert f"{mask}: format: RGB image, a mask image must be 8-bit single-channel" in problems
+    assert len(report.problems) == 3
