@@ -93,8 +93,8 @@ RUN_FILES = ["config.json", "weights.safetensors", "objects/models_info.json",
 
 
 @CASES
-@given(name=st.sampled_from(RUN_FILES), cut=st.floats(0.0, 0.95),
-       junk=st.binary(max_size=64), mode=st.sampled_from(["truncate", "junk", "missing"]))  # fmt: skip
+@given(name=st.sampled_from(RUN_FILES), cut=st.floats(0.0, 0.95), junk=st.binary(max_size=64),
+       mode=st.sampled_from(["truncate", "junk", "missing"]))  # fmt: skip
 def test_a_broken_run_file_is_one_line_naming_it(tiny_run, tmp_path_factory, name, cut, junk,
                                                  mode):  # fmt: skip
     run = shutil.copytree(tiny_run, tmp_path_factory.mktemp("run") / "run")
@@ -110,8 +110,9 @@ def test_a_broken_run_file_is_one_line_naming_it(tiny_run, tmp_path_factory, nam
     from PIL import Image
 
     Image.new("RGB", (64, 48)).save(image)
+    out = run.parent
     args = ["estimate", "--run", str(run), "--image", str(image), "--K", "60,60,32,24",
-            "--json", str(run.parent / "p.json"), "--overlay", str(run.parent / "o.png")]  # fmt: skip
+            "--json", str(out / "p.json"), "--overlay", str(out / "o.png")]  # fmt: skip
     result = runner.invoke(app, args)
     if result.exit_code == 0:  # a truncation that kept the file whole (e.g. cut = 0 of json)
         return
