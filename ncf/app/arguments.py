@@ -25,6 +25,10 @@ class OneLineErrors(TyperGroup):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
              **extra):  # fmt: skip
+        for command in [self, *self.commands.values()]:
+            for param in command.params:
+                _name_metavar(param)
+            command.get_help_option = _flag_help(command.get_help_option)
         try:
             result = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except TyperException as error:
@@ -42,6 +46,29 @@ class OneLineErrors(TyperGroup):
         if not standalone_mode:
             return result
         sys.exit(result if isinstance(result, int) else 0)
+
+
+METAVARS = {"int": "INTEGER", "float": "NUMBER", "str": "TEXT", "path": "PATH"}
+
+
+def _name_metavar(param) -> None:
+    """A word for an option's value in --help (PATH, NUMBER, ...) instead of ``<path>``, and
+    none for a flag."""
+    if getattr(param, "is_flag", False) or getattr(param, "is_bool_flag", False):
+        param.metavar = " "
+    elif param.metavar is None and hasattr(param, "bare_type"):
+        kind = str(param.bare_type())
+        param.metavar = METAVARS.get(kind.lower(), kind.upper())
+
+
+def _flag_help(get_help_option):
+    def patched(ctx):
+        option = get_help_option(ctx)
+        if option is not None:
+            _name_metavar(option)
+        return option
+
+    return patched
 
 
 def fail(message: str) -> typer.Exit:

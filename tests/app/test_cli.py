@@ -204,3 +204,29 @@ def test_a_dataset_with_another_model_is_warned_about_and_refused_with_strict(
     same = runner.invoke(app, ["estimate", "--run", str(tiny_run), "--dataset", str(toy_root),
                                "--out", str(tmp_path / "t_toy-test.csv")])  # fmt: skip
     assert "warning" not in same.stderr
+
+
+def test_help_lists_the_choices_in_words_and_version_prints():
+    import ncf
+
+    result = runner.invoke(app, ["train", "--help"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0
+    for choices in ("ncf|bl-full|bl-visib|detector", "rmsprop|adam|adamw", "fp32|bf16",
+                    "auto|cpu|cuda", "constant|cosine", "paper|small|tiny"):  # fmt: skip
+        assert choices in result.output, choices
+    for machine_word in ("<bool>", "<path>", "<int>", "<float>", "<str>", "list["):
+        assert machine_word not in result.output
+    assert "INTEGER" in result.output and "NUMBER" in result.output
+    version = runner.invoke(app, ["--version"])
+    assert version.exit_code == 0 and version.output.strip() == f"ncf {ncf.__version__}"
+
+
+def test_an_unknown_option_or_a_bad_value_is_one_line():
+    cases = ((["train", "--bogus"], "No such option: --bogus"),
+             (["train", "--steps", "x"], "'--steps'"),
+             (["estimate", "--run", "r", "--precision", "fp8"], "'--precision'"))  # fmt: skip
+    for args, needle in cases:
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2
+        (line,) = result.stderr.strip().splitlines()
+        assert line.startswith("error: ") and needle in line
