@@ -118,9 +118,11 @@ class ZoomConfig:
     fill: float = 0.8
     """Share of the zoomed image that the bounding sphere spans."""
     depth_extent: float = 2.0
-    """Test-time query points lie at the estimated distance ± this many object radii."""
+    """Test-time query points lie at the estimated distance ± this many object radii (the
+    default of InferenceConfig.zoom_depth_extent)."""
     cells: int = 16
-    """Test-time query voxel edge = the object's diameter / cells."""
+    """Test-time query voxel edge = the object's diameter / cells (the default of
+    InferenceConfig.zoom_cells)."""
 
 
 @dataclass(frozen=True)
@@ -335,4 +337,11 @@ class InferenceConfig:
     seed: int = 0
     min_inliers: int = 3
     """Fewer RANSAC inliers than this count as no pose."""
+    zoom_refine: int = 1
+    """Zoom mode: look again this many times through a zoom onto the estimated pose (its centre
+    and distance), which a box gives only roughly (0: the box's zoom only)."""
+    zoom_depth_extent: float | None = None
+    """Zoom mode: query at the zoom's distance ± this many radii (None: the run's)."""
+    zoom_cells: int | None = None
+    """Zoom mode: query voxel edge = diameter / this (None: the run's)."""
 

@@ -30,7 +30,8 @@ METHOD_NAMES = {"ncf": "NCF", "bl-full": "BL-full", "bl-visib": "BL-visib"}
 POSE_TRAINING = TrainConfig(
     dataset="", split="", obj_ids=OBJECTS, out="", preset="zoom", steps=30_000, batch_size=16,
     lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=500, precision="bf16",
-    roll_deg=180.0, val_every=1250, val_examples=48, val_poses=48, checkpoint_every=625,
+    roll_deg=180.0, jitter_scale=0.25, val_every=1250, val_examples=48, val_poses=48,
+    checkpoint_every=625,
     log_every=50,
 )
 DETECTOR_TRAINING = TrainConfig(

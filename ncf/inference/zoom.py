@@ -3,8 +3,11 @@
 The zoom is centred on the box's centre; the object's distance comes from the box's size: the
 bounding sphere's projected radius is taken as ``box_ratio`` × half the box diagonal (``box_ratio``
 measured on the training instances and kept in the run), and the distance at which the sphere
-has that silhouette follows (:func:`ncf.geometry.zoom.distance_from_sphere`). The query points are
-the voxel centres of the zoom's frustum within ± ``depth_extent`` radii of that distance.
+has that silhouette follows (:func:`ncf.geometry.zoom.distance_from_sphere`). How large an
+object looks depends on how it is turned (a ruler end-on or side-on), so this distance is off by
+a median 6–11 % and up to 40 % for the ruler (``experiments/box_distance.py``): inference looks
+again through a zoom onto the pose it found (``InferenceConfig.zoom_refine``). The query points
+are the voxel centres of the zoom's frustum within ± ``depth_extent`` radii of the distance.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import numpy as np
 from ncf.bop.detections import Detection
 from ncf.config import ZoomConfig
 from ncf.geometry.mesh import bounding_sphere
-from ncf.geometry.zoom import Zoom, distance_from_sphere, zoom_on
+from ncf.geometry.zoom import Zoom, distance_from_sphere, zoom_on, zoom_on_point
 from ncf.runs import Run
 
 
@@ -38,10 +41,13 @@ def sphere_box_ratio(box: tuple[float, float, float, float], K: np.ndarray,
 
 
 class ZoomPlanner:
-    """Zooms of a run's objects from detections (one per box)."""
+    """Zooms of a run's objects from detections (one per box) and from estimated poses."""
 
-    def __init__(self, run: Run, cfg: ZoomConfig) -> None:
+    def __init__(self, run: Run, cfg: ZoomConfig, depth_extent: float | None = None,
+                 cells: int | None = None) -> None:  # fmt: skip
         self.run, self.cfg = run, cfg
+        self.depth_extent = cfg.depth_extent if depth_extent is None else depth_extent
+        self.cells = cfg.cells if cells is None else cells
         self.spheres = {i: bounding_sphere(run.load_model(i).vertices) for i in run.obj_ids}
 
     def zoom(self, K: np.ndarray, box: Detection) -> Zoom:
@@ -50,6 +56,13 @@ class ZoomPlanner:
         distance = box_distance(box.bbox, K, radius, ratio)
         return zoom_on(K, np.asarray(box.centre), distance, radius, self.cfg.size, self.cfg.fill)
 
+    def zoom_on_pose(self, K: np.ndarray, obj_id: int, cam_R_obj: np.ndarray,
+                     cam_t_obj: np.ndarray) -> Zoom:  # fmt: skip
+        """The zoom onto an estimated pose: its bounding sphere's centre and distance."""
+        centre_obj, radius = self.spheres[obj_id]
+        centre = cam_R_obj @ centre_obj + cam_t_obj
+        return zoom_on_point(K, centre, radius, self.cfg.size, self.cfg.fill)
+
     def warp(self, rgb: np.ndarray, K: np.ndarray, zoom: Zoom) -> np.ndarray:
         """(S, S, 3) uint8: the zoomed image."""
         return cv2.warpPerspective(rgb, zoom.homography(K), (zoom.size, zoom.size),
@@ -57,8 +70,8 @@ class ZoomPlanner:
 
     def step_mm(self, obj_id: int) -> float:
         """The query voxel edge for ``obj_id``: its diameter / cells."""
-        return 2.0 * self.spheres[obj_id][1] / self.cfg.cells
+        return 2.0 * self.spheres[obj_id][1] / self.cells
 
     def query_points(self, zoom: Zoom, obj_id: int) -> np.ndarray:
         """(N, 3) zoom-frame query points, mm (see the module docstring)."""
-        return zoom.query_grid(self.cfg.depth_extent, self.step_mm(obj_id))
+        return zoom.query_grid(self.depth_extent, self.step_mm(obj_id))

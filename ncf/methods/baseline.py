@@ -200,7 +200,8 @@ class ZoomBaselineEstimator(BaselineEstimator):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        self.planner = ZoomPlanner(self.run, self.cfg.zoom)
+        c = self.config
+        self.planner = ZoomPlanner(self.run, self.cfg.zoom, c.zoom_depth_extent, c.zoom_cells)
 
     def estimate(
         self,
@@ -219,17 +220,29 @@ class ZoomBaselineEstimator(BaselineEstimator):
         out = []
         for box in list(boxes)[:max_instances]:
             began = time.perf_counter()
+            timings = {"features": 0.0, "field": 0.0, "ransac": 0.0}
             zoom = self.planner.zoom(K, box)
-            image = image_tensor(self.planner.warp(rgb, K, zoom))
-            timings: dict[str, float] = {}
-            found, queries = self.correspondences(image, _zoom_to_input(zoom, K), obj_id,
-                                                  timings)  # fmt: skip
-            mark = time.perf_counter()
-            estimate = self.fit(found, K, queries, 1, return_correspondences)[0]
-            timings["ransac"] = time.perf_counter() - mark
+            estimate = self.look(rgb, K, zoom, obj_id, timings, return_correspondences)
+            for _ in range(self.config.zoom_refine):  # as zoom-mode NCF: again, on the pose
+                if not estimate.has_pose:
+                    break
+                zoom = self.planner.zoom_on_pose(K, obj_id, estimate.cam_R_obj,
+                                                 estimate.cam_t_obj)  # fmt: skip
+                again = self.look(rgb, K, zoom, obj_id, timings, return_correspondences)
+                estimate = again if again.has_pose else estimate
             timings["total"] = time.perf_counter() - began
             out += with_timings([estimate], timings)
         return out or [no_pose("no detection of the object")]
+
+    def look(self, rgb: np.ndarray, K: np.ndarray, zoom: Zoom, obj_id: int,
+             timings: dict[str, float], keep: bool) -> PoseEstimate:  # fmt: skip
+        """The PnP estimate through one zoom (seconds added to ``timings``)."""
+        image = image_tensor(self.planner.warp(rgb, K, zoom))
+        found, queries = self.correspondences(image, _zoom_to_input(zoom, K), obj_id, timings)
+        mark = time.perf_counter()
+        estimate = self.fit(found, K, queries, 1, keep)[0]
+        timings["ransac"] += time.perf_counter() - mark
+        return estimate
 
 
 def _zoom_to_input(zoom: Zoom, K: np.ndarray) -> np.ndarray:

@@ -89,7 +89,8 @@ class ZoomNcfEstimator(NetworkEstimator):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        self.planner = ZoomPlanner(self.run, self.cfg.zoom)
+        c = self.config
+        self.planner = ZoomPlanner(self.run, self.cfg.zoom, c.zoom_depth_extent, c.zoom_cells)
 
     @torch.inference_mode()
     def features(self, zoomed_rgb: np.ndarray) -> torch.Tensor:
@@ -167,20 +168,36 @@ class ZoomNcfEstimator(NetworkEstimator):
         out = []
         for box in list(boxes)[:max_instances]:
             began = time.perf_counter()
+            timings = {"features": 0.0, "field": 0.0, "ransac": 0.0}
             zoom = self.planner.zoom(K, box)
-            maps = self.features(self.planner.warp(rgb, K, zoom))
-            timings = {"features": time.perf_counter() - began}
-            mark = time.perf_counter()
-            found, evaluations = self.correspondences(maps, zoom, obj_id)
-            if return_correspondences:
-                found.field = self._field_in_camera(maps, zoom, obj_id)
-            timings["field"] = time.perf_counter() - mark
-            mark = time.perf_counter()
-            estimate = self.fit(found, evaluations, 1, return_correspondences)[0]
-            timings["ransac"] = time.perf_counter() - mark
+            estimate = self.look(rgb, K, zoom, obj_id, timings, return_correspondences)
+            for _ in range(self.config.zoom_refine):  # again, through a zoom onto the pose
+                if not estimate.has_pose:
+                    break
+                zoom = self.planner.zoom_on_pose(K, obj_id, estimate.cam_R_obj,
+                                                 estimate.cam_t_obj)  # fmt: skip
+                again = self.look(rgb, K, zoom, obj_id, timings, return_correspondences)
+                estimate = again if again.has_pose else estimate
             timings["total"] = time.perf_counter() - began
             out += with_timings([estimate], timings)
         return out or [no_pose("no detection of the object")]
+
+    def look(self, rgb: np.ndarray, K: np.ndarray, zoom: Zoom, obj_id: int,
+             timings: dict[str, float], keep: bool) -> PoseEstimate:  # fmt: skip
+        """The estimate through one zoom (features, field, RANSAC; seconds added to
+        ``timings``)."""
+        mark = time.perf_counter()
+        maps = self.features(self.planner.warp(rgb, K, zoom))
+        timings["features"] += time.perf_counter() - mark
+        mark = time.perf_counter()
+        found, evaluations = self.correspondences(maps, zoom, obj_id)
+        if keep:
+            found.field = self._field_in_camera(maps, zoom, obj_id)
+        timings["field"] += time.perf_counter() - mark
+        mark = time.perf_counter()
+        estimate = self.fit(found, evaluations, 1, keep)[0]
+        timings["ransac"] += time.perf_counter() - mark
+        return estimate
 
     def _field_in_camera(self, maps, zoom: Zoom, obj_id: int):
         def at(pts_cam: np.ndarray):
