@@ -1,26 +1,58 @@
 #!/usr/bin/env bash
-# Real LM-O check: train the small preset on renders of LM-O models (LM camera, LM-O depth
-# range), estimate on the 40 real test images of ../shared/data/lmo, evaluate MSSD and MSPD
-# (no depth: no VSD). Usage: experiments/lmo_real.sh [OBJ_IDS] [STEPS]   (default: 1 and 20000)
+# Real images: the demo's zoom-mode recipe on `ncf synth` renders of the 8 LM-O models (LM
+# camera, LM-O depth range, upper hemisphere), evaluated on the 40 real LM-O test images of the
+# project's shared data (depth for one image only: AR over MSSD and MSPD). NCF and BL-full with
+# the same budget, both through the detector trained on the same renders, and NCF through the
+# GT boxes (an oracle). Resumable: rerun to go on; each stage runs on one core.
+#   LMO=path/to/lmo experiments/lmo_real.sh [NCF_STEPS] [DETECTOR_STEPS]   (default 20000, 6000)
 set -euo pipefail
-objs=${1:-1}
-steps=${2:-20000}
-lmo=../shared/data/lmo
+lmo=${LMO:-../shared/data/lmo}
+steps=${1:-20000}
+detector_steps=${2:-6000}
 out=outputs/lmo_real
-[ -d "$lmo" ] || { echo "error: $lmo not found" >&2; exit 2; }
-runs=""
-for obj in ${objs//,/ }; do
-    data="$out/data_obj$obj"
-    .venv/bin/ncf synth --models "$lmo/models" --obj-ids "$obj" --out "$data" --split train_synth \
-        --num-images 5000 --depth-range 346,1500 --workers 2
-    .venv/bin/ncf synth --models "$lmo/models" --obj-ids "$obj" --out "$data" --split val_synth \
-        --num-images 40 --depth-range 346,1500 --workers 2 --seed 1
-    .venv/bin/ncf train --dataset "$data" --split train_synth --obj-id "$obj" --preset small \
-        --out "$out/run_obj$obj" --steps "$steps" --val-split val_synth --precision bf16 \
-        --optimizer adam --lr 3e-4 --workers 1 --resume
-    runs="$runs --run $out/run_obj$obj"
+data=$out/data
+ids=1,5,6,8,9,10,11,12
+[ -d "$lmo/models" ] || { echo "error: $lmo/models not found (set LMO=)" >&2; exit 2; }
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+synth() {
+    .venv/bin/ncf synth --models "$lmo/models" --obj-ids $ids --out "$data" --split "$1" \
+        --num-images "$2" --seed "$3" --depth-range 346,1500 --azimuth-range 0,6.283185307179586 \
+        --elevation-range 0,1.5707963267948966 --workers "${WORKERS:-2}"
+}
+synth train_synth 6000 30
+synth val_synth 100 31
+common=(--dataset "$data" --split train_synth --obj-ids $ids --optimizer adam --lr 1e-3
+        --schedule cosine --precision bf16 --batch-size 16 --val-split val_synth --log-every 50
+        --resume)
+for method in ncf bl-full; do
+    .venv/bin/ncf train "${common[@]}" --method $method --preset zoom --out "$out/$method" \
+        --steps "$steps" --warmup-steps 500 --roll-deg 180 --jitter-scale 0.25 --val-every 1250 \
+        --val-examples 48 --val-poses 48 --checkpoint-every 625
 done
-.venv/bin/ncf estimate $runs --dataset "$lmo" --split test --out "$out/ncf_lmo-test.csv" \
-    --levels 1 --precision bf16
-.venv/bin/ncf evaluate --dataset "$lmo" --split test --results "$out/ncf_lmo-test.csv" --out "$out/eval"
-cat "$out/eval/per_object.md"
+.venv/bin/ncf train "${common[@]}" --method detector --preset detector --out "$out/detector" \
+    --steps "$detector_steps" --warmup-steps 300 --val-every 500 --val-examples 64 \
+    --checkpoint-every 250
+.venv/bin/ncf detect --run "$out/detector" --dataset "$lmo" --split test \
+    --out "$out/detector_lmo-test.json"
+.venv/bin/ncf evaluate --dataset "$lmo" --detections "$out/detector_lmo-test.json" --out "$out/eval"
+for method in ncf bl-full; do
+    name=${method//-/}
+    .venv/bin/ncf estimate --run "$out/$method" --run "$out/detector" --dataset "$lmo" \
+        --split test --out "$out/${name}_lmo-test.csv" --levels 1 --precision bf16
+    .venv/bin/ncf evaluate --dataset "$lmo" --results "$out/${name}_lmo-test.csv" \
+        --errors mssd,mspd --out "$out/eval"
+done
+.venv/bin/ncf estimate --run "$out/ncf" --detections gt --dataset "$lmo" --split test \
+    --out "$out/ncfgtboxes_lmo-test.csv" --levels 1 --precision bf16
+.venv/bin/ncf evaluate --dataset "$lmo" --results "$out/ncfgtboxes_lmo-test.csv" \
+    --errors mssd,mspd --out "$out/eval"
+# The synthetic-to-real gap: the same models on held-out renders of the same distribution.
+synth test_synth 100 32
+for method in ncf bl-full; do
+    name=${method//-/}
+    .venv/bin/ncf estimate --run "$out/$method" --run "$out/detector" --dataset "$data" \
+        --split test_synth --out "$out/${name}_lmosynth-test-synth.csv" --levels 1 --precision bf16
+    .venv/bin/ncf evaluate --dataset "$data" --results "$out/${name}_lmosynth-test-synth.csv" \
+        --errors mssd,mspd --out "$out/eval"
+done
+for f in "$out"/eval/*/per_object.md; do echo "== $f"; cat "$f"; done
