@@ -43,8 +43,8 @@ DEPTH_UNIT_OF_RADIUS = 0.5
 
 def standardized_depth(model_cfg: ModelConfig, dataset: NcfExamples) -> ModelConfig:
     """``model_cfg`` with the depth input centred on the median GT depth of the training
-    instances, in units of half the object's radius (FieldConfig.depth_unit_mm; measured in
-    docs/training.md: the raw z/f makes the MLP barely use depth)."""
+    instances, in units of half the object's radius (FieldConfig.depth_unit_mm; the raw z/f makes
+    the MLP barely use depth: README, "Deviations from the paper")."""
     depths = [example.gt.cam_t_obj[2] for example in dataset.examples]
     field = dataclasses.replace(
         model_cfg.field,

@@ -46,10 +46,9 @@ class CorrespondenceField(nn.Module):
             for i in range(len(widths) - 1)
         )
         self.slope = cfg.leaky_slope
-        # Start near s = 0 and y = the box centre: with the default init the output layer sees
-        # the raw depth input (≈ z/f, up to ~5) and tanh saturates (|s| ≈ 25–48 mm for most
-        # points), beyond the δ = 5 mm clamp of the loss, where the paper's clamped L1 gives no
-        # gradient; measured on LM-O renders, training then never left "far outside".
+        # Start near s = 0 and y = the box centre: with the default init tanh saturates for
+        # most points, beyond the δ = 5 mm clamp of the loss, where the paper's clamped L1 gives
+        # no gradient (README, "Deviations from the paper").
         with torch.no_grad():
             self.layers[-1].weight.mul_(OUTPUT_INIT_SCALE)
             self.layers[-1].bias.zero_()
@@ -57,7 +56,7 @@ class CorrespondenceField(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         # The 1×1 convolutions run as matmuls on (B, N, D), and layer(cat([y, x])) as
         # W_y·y + W_x·x without building the concatenation: the same numbers, ~4× faster in
-        # bf16 on CPU (oneDNN's conv1d path does not use AMX; measured in bench/estimate.py).
+        # bf16 on CPU (oneDNN's conv1d path does not use AMX; bench/estimate.py).
         xt = x.transpose(1, 2)
         width = xt.shape[-1]
         y = xt

@@ -4,10 +4,10 @@ L_y = min over symmetry transforms S of (1/N) Σ 1(|ψ(x_i)| < δ) · Huber(y_i,
 object coordinates (the Huber of R̄·y + t̄ against x, up to the rotation-invariant scale);
 L_s = (1/N) Σ |clamp(ψ_i, ±δ) − clamp(s_i, ±δ)| in units of sdf_scale (the official code's /50),
 computed without the clamp's dead zone: where the prediction lies beyond ±δ on the wrong side of
-the clamped target, the paper's term is constant (no gradient) and a network that once predicts
-"far outside" everywhere stays there — we measured exactly that on LM-O renders (every SDF
-prediction > +25 mm after 100 steps, frozen). We use the distance to the clamped target instead
-there; wherever the paper's term has a gradient the two are equal.
+the clamped target, the paper's term is constant (no gradient), so a network that once predicts
+"far outside" everywhere stays there (README, "Deviations from the paper"). We use the distance
+to the clamped target there instead; wherever the paper's term has a gradient the two are
+equal.
 """
 
 from __future__ import annotations
