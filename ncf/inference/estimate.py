@@ -105,6 +105,17 @@ class PoseEstimator(Protocol):
         ...
 
 
+@dataclass(frozen=True)
+class EstimateRequest:
+    """What :meth:`PoseEstimator.estimate` was asked besides the image (see there)."""
+
+    depth_range: tuple[float, float] | None = None
+    boxes: tuple[Detection, ...] = ()
+    max_instances: int = 1
+    keep: bool = False
+    """Attach the correspondences (and the field) to each estimate."""
+
+
 def no_pose(reason: str, num_corr: int = 0, num_queries: int = 0) -> PoseEstimate:
     """The estimate of an instance that has none."""
     return PoseEstimate(np.eye(3), np.zeros(3), 0.0, num_corr, 0, num_queries, {}, reason)

@@ -12,6 +12,9 @@ are the voxel centres of the zoom's frustum within ± ``depth_extent`` radii of 
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
 import cv2
 import numpy as np
 
@@ -19,6 +22,7 @@ from ncf.bop.detections import Detection
 from ncf.config import ZoomConfig
 from ncf.geometry.mesh import bounding_sphere
 from ncf.geometry.zoom import Zoom, distance_from_sphere, zoom_on, zoom_on_point
+from ncf.inference.estimate import EstimateRequest, PoseEstimate, no_pose, with_timings
 from ncf.runs import Run
 
 
@@ -75,3 +79,25 @@ class ZoomPlanner:
     def query_points(self, zoom: Zoom, obj_id: int) -> np.ndarray:
         """(N, 3) zoom-frame query points, mm (see the module docstring)."""
         return zoom.query_grid(self.depth_extent, self.step_mm(obj_id))
+
+
+def through_zooms(planner: ZoomPlanner, K: np.ndarray, obj_id: int, request: EstimateRequest,
+                  refine: int, look: Callable[[Zoom, dict], PoseEstimate],
+                  ) -> list[PoseEstimate]:  # fmt: skip
+    """One estimate per box of the request (best score first, at most ``max_instances``):
+    ``look(zoom, timings)`` through the box's zoom, then ``refine`` times through a zoom onto
+    the pose found (kept when it has a pose). No box: one estimate without a pose."""
+    out = []
+    for box in request.boxes[: request.max_instances]:
+        began = time.perf_counter()
+        timings = {"features": 0.0, "field": 0.0, "ransac": 0.0}
+        estimate = look(planner.zoom(K, box), timings)
+        for _ in range(refine):
+            if not estimate.has_pose:
+                break
+            zoom = planner.zoom_on_pose(K, obj_id, estimate.cam_R_obj, estimate.cam_t_obj)
+            again = look(zoom, timings)
+            estimate = again if again.has_pose else estimate
+        timings["total"] = time.perf_counter() - began
+        out += with_timings([estimate], timings)
+    return out or [no_pose("no detection of the object")]

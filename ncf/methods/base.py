@@ -8,17 +8,18 @@ pictures and the demo use only this contract; ``ncf.methods.registry.METHODS`` n
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
 import torch
 
+from ncf.bop.detections import Detection
 from ncf.config import InferenceConfig, ModelConfig, TrainConfig
 from ncf.datasets.examples import InstanceSet
 from ncf.geometry.mesh import coordinate_normalization
 from ncf.geometry.symmetry import symmetry_transforms
-from ncf.inference.estimate import PoseEstimator
+from ncf.inference.estimate import EstimateRequest, PoseEstimate, PoseEstimator, no_pose
 from ncf.models.losses import LossTerms, SymmetricTargets
 from ncf.runs import Run
 
@@ -152,6 +153,31 @@ class NetworkEstimator:
     @property
     def obj_ids(self) -> tuple[int, ...]:
         return self.run.obj_ids
+
+    def estimate(
+        self,
+        rgb: np.ndarray,
+        K: np.ndarray,
+        obj_id: int,
+        *,
+        depth_range: tuple[float, float] | None = None,
+        boxes: Sequence[Detection] = (),
+        max_instances: int = 1,
+        return_correspondences: bool = False,
+        **options,
+    ) -> list[PoseEstimate]:
+        """See :class:`ncf.inference.estimate.PoseEstimator`: an object the run does not know
+        gives one estimate with a reason; method-specific ``options`` (e.g. full-image NCF's
+        ``around``) go to :meth:`estimate_known`."""
+        if obj_id not in self.index:
+            return [no_pose(f"obj_id {obj_id} is not an object of this run")]
+        request = EstimateRequest(depth_range, tuple(boxes), max_instances,
+                                  return_correspondences)  # fmt: skip
+        return self.estimate_known(rgb, np.asarray(K, np.float64), obj_id, request, **options)
+
+    def estimate_known(self, rgb: np.ndarray, K: np.ndarray, obj_id: int,
+                       request: EstimateRequest, **options) -> list[PoseEstimate]:  # fmt: skip
+        raise NotImplementedError
 
     def normalization(self, obj_id: int) -> tuple[np.ndarray, np.ndarray]:
         """(centre (3,), half (3,)) mm of ``obj_id``'s predicted coordinates."""

@@ -11,12 +11,10 @@ iterations, LM refinement) fits the pose in the real camera. The output is the s
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
 
 import numpy as np
 import torch
 
-from ncf.bop.detections import Detection
 from ncf.config import InferenceConfig, ModelConfig, TrainConfig
 from ncf.datasets.examples import InstanceSet
 from ncf.datasets.pixels import MaskKind, PixelBatch, PixelExamples, collate_pixels
@@ -27,12 +25,12 @@ from ncf.geometry.reference import reference_K, remap_to_reference
 from ncf.geometry.zoom import Zoom
 from ncf.inference.estimate import (
     Correspondences,
+    EstimateRequest,
     PoseEstimate,
-    no_pose,
     sequential_fits,
     with_timings,
 )
-from ncf.inference.zoom import ZoomPlanner
+from ncf.inference.zoom import ZoomPlanner, through_zooms
 from ncf.methods.base import ErrorsOf, NetworkEstimator, Targets, autocast, coordinate_error
 from ncf.models.baseline import Baseline, baseline_loss
 from ncf.models.hourglass import image_tensor
@@ -152,30 +150,18 @@ class BaselineEstimator(NetworkEstimator):
         timings["field"] = timings.get("field", 0.0) + time.perf_counter() - began
         return found, len(uv_net)
 
-    def estimate(
-        self,
-        rgb: np.ndarray,
-        K: np.ndarray,
-        obj_id: int,
-        *,
-        depth_range: tuple[float, float] | None = None,
-        boxes: Sequence[Detection] = (),
-        max_instances: int = 1,
-        return_correspondences: bool = False,
-    ) -> list[PoseEstimate]:
-        """See :class:`ncf.inference.estimate.PoseEstimator` (``depth_range`` and ``boxes``
-        are not used)."""
-        if obj_id not in self.index:
-            return [no_pose(f"obj_id {obj_id} is not an object of this run")]
+    def estimate_known(self, rgb: np.ndarray, K: np.ndarray, obj_id: int,
+                       request: EstimateRequest) -> list[PoseEstimate]:  # fmt: skip
+        """PnP on the reference image's pixels (the request's depth range and boxes are not
+        used by a full-image 2D-3D method)."""
         began = time.perf_counter()
-        K = np.asarray(K, np.float64)
         image = image_tensor(remap_to_reference(rgb, K, self.cfg.camera))
         # Reference pixel → input pixel: same camera centre and axes, so u = K·K_ref⁻¹·u_ref.
         to_input = K @ np.linalg.inv(reference_K(self.cfg.camera))
         timings: dict[str, float] = {}
         found, queries = self.correspondences(image, to_input, obj_id, timings)
         mark = time.perf_counter()
-        estimates = self.fit(found, K, queries, max_instances, return_correspondences)
+        estimates = self.fit(found, K, queries, request.max_instances, request.keep)
         timings["ransac"] = time.perf_counter() - mark
         timings["total"] = time.perf_counter() - began
         return with_timings(estimates, timings)
@@ -203,36 +189,12 @@ class ZoomBaselineEstimator(BaselineEstimator):
         c = self.config
         self.planner = ZoomPlanner(self.run, self.cfg.zoom, c.zoom_depth_extent, c.zoom_cells)
 
-    def estimate(
-        self,
-        rgb: np.ndarray,
-        K: np.ndarray,
-        obj_id: int,
-        *,
-        depth_range: tuple[float, float] | None = None,
-        boxes: Sequence[Detection] = (),
-        max_instances: int = 1,
-        return_correspondences: bool = False,
-    ) -> list[PoseEstimate]:
-        if obj_id not in self.index:
-            return [no_pose(f"obj_id {obj_id} is not an object of this run")]
-        K = np.asarray(K, np.float64)
-        out = []
-        for box in list(boxes)[:max_instances]:
-            began = time.perf_counter()
-            timings = {"features": 0.0, "field": 0.0, "ransac": 0.0}
-            zoom = self.planner.zoom(K, box)
-            estimate = self.look(rgb, K, zoom, obj_id, timings, return_correspondences)
-            for _ in range(self.config.zoom_refine):  # as zoom-mode NCF: again, on the pose
-                if not estimate.has_pose:
-                    break
-                zoom = self.planner.zoom_on_pose(K, obj_id, estimate.cam_R_obj,
-                                                 estimate.cam_t_obj)  # fmt: skip
-                again = self.look(rgb, K, zoom, obj_id, timings, return_correspondences)
-                estimate = again if again.has_pose else estimate
-            timings["total"] = time.perf_counter() - began
-            out += with_timings([estimate], timings)
-        return out or [no_pose("no detection of the object")]
+    def estimate_known(self, rgb: np.ndarray, K: np.ndarray, obj_id: int,
+                       request: EstimateRequest) -> list[PoseEstimate]:  # fmt: skip
+        def look(zoom: Zoom, timings: dict) -> PoseEstimate:
+            return self.look(rgb, K, zoom, obj_id, timings, request.keep)
+
+        return through_zooms(self.planner, K, obj_id, request, self.config.zoom_refine, look)
 
     def look(self, rgb: np.ndarray, K: np.ndarray, zoom: Zoom, obj_id: int,
              timings: dict[str, float], keep: bool) -> PoseEstimate:  # fmt: skip

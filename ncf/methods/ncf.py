@@ -12,12 +12,10 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Sequence
 
 import numpy as np
 import torch
 
-from ncf.bop.detections import Detection
 from ncf.config import InferenceConfig, ModelConfig, TrainConfig
 from ncf.datasets.full_image import FieldBatch, NcfExamples, collate_fields
 from ncf.geometry.camera import frustum_grid
@@ -26,8 +24,8 @@ from ncf.geometry.ransac import kabsch_ransac
 from ncf.geometry.reference import remap_to_reference
 from ncf.inference.estimate import (
     Correspondences,
+    EstimateRequest,
     PoseEstimate,
-    no_pose,
     sequential_fits,
     with_timings,
 )
@@ -203,29 +201,17 @@ class NcfEstimator(NetworkEstimator):
 
     # -- the whole method ---------------------------------------------------------------------
 
-    def estimate(
-        self,
-        rgb: np.ndarray,
-        K: np.ndarray,
-        obj_id: int,
-        *,
-        depth_range: tuple[float, float] | None = None,
-        boxes: Sequence[Detection] = (),
-        max_instances: int = 1,
-        return_correspondences: bool = False,
-        around: tuple[np.ndarray, float] | None = None,
-    ) -> list[PoseEstimate]:
-        """See :class:`ncf.inference.estimate.PoseEstimator`; ``boxes`` are not used (the
-        paper's method searches the whole frustum).
+    def estimate_known(self, rgb: np.ndarray, K: np.ndarray, obj_id: int,
+                       request: EstimateRequest, around: tuple[np.ndarray, float] | None = None,
+                       ) -> list[PoseEstimate]:  # fmt: skip
+        """The paper's method (the request's boxes are not used: it searches the frustum).
 
         Args:
             around: (centre (3,), radius) mm — query only points within the radius of a centre
                 (tracking: the previous frame's object centre and the object's radius + margin).
         """
-        if obj_id not in self.index:
-            return [no_pose(f"obj_id {obj_id} is not an object of this run")]
         began = time.perf_counter()
-        depth_range = depth_range or self.run.objects[obj_id].depth_range
+        depth_range = request.depth_range or self.run.objects[obj_id].depth_range
         maps = self.features(rgb, K)
         timings = {"features": time.perf_counter() - began}
         mark = time.perf_counter()
@@ -236,11 +222,11 @@ class NcfEstimator(NetworkEstimator):
             points = points[np.linalg.norm(points - np.asarray(centre), axis=1) < radius]
             hierarchy = None
         found, evaluations = self.correspondences(maps, points, depth_range[0], obj_id, hierarchy)
-        if return_correspondences:
+        if request.keep:
             found.field = lambda pts: self.field(maps, np.asarray(pts, np.float32), obj_id)
         timings["field"] = time.perf_counter() - mark
         mark = time.perf_counter()
-        estimates = self.fit(found, evaluations, max_instances, return_correspondences)
+        estimates = self.fit(found, evaluations, request.max_instances, request.keep)
         timings["ransac"] = time.perf_counter() - mark
         timings["total"] = time.perf_counter() - began
         return with_timings(estimates, timings)

@@ -10,12 +10,10 @@ pose maps back exactly.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
 
 import numpy as np
 import torch
 
-from ncf.bop.detections import Detection
 from ncf.config import InferenceConfig, ModelConfig, TrainConfig
 from ncf.datasets.zoom import (
     ZoomFieldBatch,
@@ -27,8 +25,8 @@ from ncf.datasets.zoom import (
 )
 from ncf.geometry.grid_search import GridHierarchy, safe_levels
 from ncf.geometry.zoom import Zoom
-from ncf.inference.estimate import Correspondences, PoseEstimate, no_pose, with_timings
-from ncf.inference.zoom import ZoomPlanner
+from ncf.inference.estimate import Correspondences, EstimateRequest, PoseEstimate
+from ncf.inference.zoom import ZoomPlanner, through_zooms
 from ncf.methods.base import ErrorsOf, NetworkEstimator, Targets, autocast
 from ncf.methods.ncf import NcfEstimator, field_errors
 from ncf.models.hourglass import image_tensor
@@ -149,38 +147,15 @@ class ZoomNcfEstimator(NetworkEstimator):
         found = Correspondences(pts_cam, coords[keep], sdf[keep], np.zeros(int(keep.sum()), bool))
         return found, evaluations
 
-    def estimate(
-        self,
-        rgb: np.ndarray,
-        K: np.ndarray,
-        obj_id: int,
-        *,
-        depth_range: tuple[float, float] | None = None,
-        boxes: Sequence[Detection] = (),
-        max_instances: int = 1,
-        return_correspondences: bool = False,
-    ) -> list[PoseEstimate]:
-        """One estimate per box of ``obj_id`` (best score first, at most ``max_instances``);
-        ``depth_range`` is not used (the box gives the distance)."""
-        if obj_id not in self.index:
-            return [no_pose(f"obj_id {obj_id} is not an object of this run")]
-        K = np.asarray(K, np.float64)
-        out = []
-        for box in list(boxes)[:max_instances]:
-            began = time.perf_counter()
-            timings = {"features": 0.0, "field": 0.0, "ransac": 0.0}
-            zoom = self.planner.zoom(K, box)
-            estimate = self.look(rgb, K, zoom, obj_id, timings, return_correspondences)
-            for _ in range(self.config.zoom_refine):  # again, through a zoom onto the pose
-                if not estimate.has_pose:
-                    break
-                zoom = self.planner.zoom_on_pose(K, obj_id, estimate.cam_R_obj,
-                                                 estimate.cam_t_obj)  # fmt: skip
-                again = self.look(rgb, K, zoom, obj_id, timings, return_correspondences)
-                estimate = again if again.has_pose else estimate
-            timings["total"] = time.perf_counter() - began
-            out += with_timings([estimate], timings)
-        return out or [no_pose("no detection of the object")]
+    def estimate_known(self, rgb: np.ndarray, K: np.ndarray, obj_id: int,
+                       request: EstimateRequest) -> list[PoseEstimate]:  # fmt: skip
+        """One estimate per box of ``obj_id`` (the request's depth range is not used: a box
+        gives the distance)."""
+
+        def look(zoom: Zoom, timings: dict) -> PoseEstimate:
+            return self.look(rgb, K, zoom, obj_id, timings, request.keep)
+
+        return through_zooms(self.planner, K, obj_id, request, self.config.zoom_refine, look)
 
     def look(self, rgb: np.ndarray, K: np.ndarray, zoom: Zoom, obj_id: int,
              timings: dict[str, float], keep: bool) -> PoseEstimate:  # fmt: skip
