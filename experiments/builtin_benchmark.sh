@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# NCF vs BL-full vs BL-visib on the occluded built-in test split; prints the method table.
-# Usage: experiments/builtin_benchmark.sh [--train]   (--train: retrain every model first)
+# NCF vs BL-full vs BL-visib (and NCF through GT boxes) on the occluded built-in test split with
+# the shipped (or freshly trained) weights; prints each method's BOP scores.
+# Usage: experiments/builtin_benchmark.sh [--test-seed S] [--train]
 set -euo pipefail
 out=outputs/builtin_benchmark
 .venv/bin/ncf demo --out "$out" "$@"
-for method in ncf blfull blvisib; do
-    echo "$method: $(cat "$out/eval/${method/blfull/bl-full}/scores_bop19.json" 2>/dev/null | tr -d '\n ' || true)"
+for scores in "$out"/eval/*/scores_bop19.json; do
+    echo "$(basename "$(dirname "$scores")"): $(tr -d '\n ' < "$scores")"
 done

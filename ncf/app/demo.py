@@ -210,7 +210,7 @@ def run_demo(
         from ncf.app.commands import detect
 
         boxes = out / "detections" / f"detector_demo-{split}.json"
-        detect(detector.run.path, boxes, data, split)
+        detect(detector.run.path, boxes, data, split, None)
         summary = evaluate_detections_to_folder(data, boxes, out / "eval" / "detector", split)
         say("   " + summary.replace("\n", "\n   "))
     rows = [(m, METHOD_NAMES[m], detector) for m in METHODS if m in runs]

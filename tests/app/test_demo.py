@@ -34,3 +34,30 @@ def test_runs_are_found_by_their_config_not_their_name(tiny_run, tiny_baseline_r
     found = find_runs(tmp_path)
     assert sorted(found) == ["bl-visib", "ncf"]
     assert [run.path.name for run in found["ncf"]] == ["anything"]
+
+
+def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
+    """Zoom-mode runs look through the detector run; the oracle row looks through GT boxes;
+    another test seed draws another test split."""
+    from ncf.config import TrainConfig, ZoomSampleConfig
+    from ncf.training.loop import train
+
+    samples = ZoomSampleConfig(near_surface=400, in_sphere=50, in_ball=100, inside=100,
+                               outside=100, per_view=64, mask_pixels=64, other_pixels=64)  # fmt: skip
+    runs = tmp_path / "runs"
+    common = dict(dataset=str(toy_root), split="test", steps=2, batch_size=2, lr=1e-3,
+                  optimizer="adam", zoom_samples=samples)  # fmt: skip
+    for method in ("ncf", "bl-full", "bl-visib"):
+        train(TrainConfig(obj_ids=(1, 2), out=str(runs / method), preset="zoom-tiny",
+                          method=method, **common))  # fmt: skip
+    train(TrainConfig(obj_ids=(1, 2), out=str(runs / "detector"), preset="detector-tiny",
+                      method="detector", **common))  # fmt: skip
+    lines = []
+    result = run_demo(tmp_path / "demo", recipe=DemoRecipe(test_images=2), runs_dir=runs,
+                      workers=1, say=lines.append, test_seed=5)  # fmt: skip
+    assert set(result.scores) == {"NCF", "BL-full", "BL-visib", "NCF, GT boxes"}
+    assert (tmp_path / "demo" / "data" / "test5").is_dir()
+    assert (tmp_path / "demo" / "eval" / "ncf-gt-boxes" / "scores_bop19.json").is_file()
+    assert any("recall_bbox_obj" in line for line in lines)  # the detector's own scores
+    page = result.report.read_text()
+    assert "Per visible fraction" in page and "NCF, GT boxes" in page
