@@ -43,7 +43,8 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     from ncf.training.loop import train
 
     samples = ZoomSampleConfig(near_surface=400, in_sphere=50, in_ball=100, inside=100,
-                               outside=100, per_view=64, mask_pixels=64, other_pixels=64)  # fmt: skip
+                               outside=100, per_view=64, mask_pixels=64,
+                               other_pixels=64)  # fmt: skip
     runs = tmp_path / "runs"
     common = dict(dataset=str(toy_root), split="test", steps=2, batch_size=2, lr=1e-3,
                   optimizer="adam", zoom_samples=samples)  # fmt: skip

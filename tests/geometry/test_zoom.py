@@ -101,3 +101,28 @@ def test_silhouettes_rendered_in_the_zoom_match_the_warped_masks(toy_root):
         R, t = zoom.pose_to_zoom(gt.cam_R_obj, gt.cam_t_obj)
         silhouette = raycast([mesh], [(R, t)], zoom.K, 96, 96).depth > 0
         assert (warped & silhouette).sum() / (warped | silhouette).sum() > 0.85
+
+
+def test_the_box_of_a_sphere_gives_its_distance_back():
+    """For a sphere the box of its silhouette is a circle's box: with the ratio measured on
+    one view, the distance of another view follows exactly from its box."""
+    from ncf.inference.zoom import box_distance, sphere_box_ratio
+
+    def box_of(centre, radius):  # the silhouette of a sphere, sampled densely on its rim
+        d = np.linalg.norm(centre)
+        axis = centre / d
+        u = np.cross(axis, [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        v = np.cross(axis, u)
+        angle = np.arcsin(radius / d)
+        rim = [np.cos(angle) * axis + np.sin(angle) * (np.cos(p) * u + np.sin(p) * v)
+               for p in np.linspace(0, 2 * np.pi, 2000)]  # fmt: skip
+        uv = project(np.array(rim), K)
+        lo, hi = uv.min(0), uv.max(0)
+        return (lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1])
+
+    centre = np.array([0.0, 0.0, 600.0])
+    ratio = sphere_box_ratio(box_of(centre, 40.0), K, centre, 40.0)
+    assert ratio == pytest.approx(1 / np.sqrt(2), rel=2e-3)  # the circle's box: r·2√2 diagonal
+    other = np.array([0.0, 0.0, 350.0])
+    assert box_distance(box_of(other, 40.0), K, 40.0, ratio) == pytest.approx(350.0, rel=3e-3)

@@ -1,4 +1,5 @@
 import csv
+import itertools
 import os
 import subprocess
 import sys
@@ -107,3 +108,23 @@ def test_epochs_set_the_steps_and_validation_estimates_poses(toy_root, tmp_path)
     assert logs[-1].step == -(-2 * n // 2)
     rows = list(csv.DictReader(open(tmp_path / "e" / "val.csv")))
     assert 0.0 <= float(rows[-1]["pose_recall_mssd"]) <= 1.0
+
+
+def test_learning_rate_warms_up_then_follows_the_schedule():
+    from ncf.training.loop import learning_rate
+
+    cfg = TrainConfig("d", "s", (1,), "o", lr=1e-3, steps=100, warmup_steps=10,
+                      schedule="cosine")  # fmt: skip
+    lrs = [learning_rate(cfg, step) for step in range(100)]
+    assert lrs[0] == pytest.approx(1e-4) and lrs[9] == pytest.approx(1e-3)
+    assert all(a >= b for a, b in itertools.pairwise(lrs[9:]))  # decays after the warm-up
+    assert lrs[55] == pytest.approx(0.5e-3) and lrs[-1] < 1e-5  # halfway: half
+    flat = TrainConfig("d", "s", (1,), "o", lr=1e-3, steps=100)
+    assert {learning_rate(flat, s) for s in range(100)} == {1e-3}  # the paper's: constant
+
+
+def test_a_full_image_preset_trains_one_object(toy_root, tmp_path):
+    with pytest.raises(DataError, match="one object"):
+        train(config(toy_root, tmp_path / "two", obj_ids=(1, 2)))
+    with pytest.raises(DataError, match="detector preset"):
+        train(config(toy_root, tmp_path / "det", method="detector"))
