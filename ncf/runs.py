@@ -232,6 +232,11 @@ class Run:
         append_csv(self.path / name, row)
 
 
+def is_run_folder(path: str | Path) -> bool:
+    """Whether ``path`` holds a run's config and weights."""
+    return (Path(path) / CONFIG).is_file() and (Path(path) / WEIGHTS).is_file()
+
+
 def load_weights(model: torch.nn.Module, weights: dict[str, torch.Tensor], path: Path) -> None:
     """``model.load_state_dict(weights)``, a mismatch reported as one line naming ``path``."""
     try:

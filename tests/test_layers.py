@@ -101,4 +101,4 @@ def test_only_the_run_module_knows_the_run_folder_files():
         names = ('"state.safetensors"', '"weights.safetensors"')
         if name != "ncf.runs" and any(n in text for n in names):
             offenders.append(name)
-    assert offenders in ([], ["ncf.app.demo"])  # the demo only looks for run folders
+    assert offenders == []

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ncf.config import TrainConfig
-from ncf.runs import Run
+from ncf.runs import Run, is_run_folder
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
 
@@ -127,7 +127,7 @@ def find_runs(folder: Path | None = None) -> dict[str, list[Run]]:
     folder's config (any folder name)."""
     folder = folder or WEIGHTS
     found: dict[str, list[Run]] = {}
-    for path in sorted(p for p in folder.iterdir() if (p / "weights.safetensors").is_file()):
+    for path in sorted(p for p in folder.iterdir() if is_run_folder(p)):
         run = Run.read(path)
         found.setdefault(run.method, []).append(run)
     return found
