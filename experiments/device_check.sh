@@ -21,3 +21,14 @@ done
 $ncf estimate --run "$out/run_bf16" --dataset "$out/data" --split test --out "$out/ncf_check-test.csv" \
     --depth-range 300,700 --precision bf16 --levels 2 --device "$device"
 $ncf evaluate --dataset "$out/data" --split test --results "$out/ncf_check-test.csv" --out "$out/eval"
+# Zoom mode: the four built-in objects in one network, and the detector, then estimation
+# through the detector (bf16, coarse-to-fine) and evaluation.
+$ncf synth --objects builtin --out "$out/zoom_data" --split train_synth --num-images 60 --workers 4 --width 320 --height 240 --depth-range 300,700
+$ncf synth --objects builtin --out "$out/zoom_data" --split test --num-images 10 --workers 4 --width 320 --height 240 --depth-range 300,700 --seed 1
+$ncf train --dataset "$out/zoom_data" --split train_synth --obj-ids 1,2,3,4 --preset zoom --out "$out/zoom" \
+    --steps "$steps" --batch-size 16 --optimizer adam --lr 1e-3 --precision bf16 --device "$device" --workers 4
+$ncf train --method detector --preset detector --dataset "$out/zoom_data" --split train_synth --obj-ids 1,2,3,4 \
+    --out "$out/detector" --steps "$steps" --batch-size 16 --optimizer adam --lr 1e-3 --precision bf16 --device "$device"
+$ncf estimate --run "$out/zoom" --run "$out/detector" --dataset "$out/zoom_data" --split test \
+    --out "$out/zoom_check-test.csv" --precision bf16 --levels 1 --device "$device"
+$ncf evaluate --dataset "$out/zoom_data" --results "$out/zoom_check-test.csv" --out "$out/eval"
