@@ -344,4 +344,6 @@ class InferenceConfig:
     """Zoom mode: query at the zoom's distance ± this many radii (None: the run's)."""
     zoom_cells: int | None = None
     """Zoom mode: query voxel edge = diameter / this (None: the run's)."""
+    detection_threshold: float | None = None
+    """Detector runs: heatmap peaks below this score are no detections (None: the run's)."""
 

@@ -135,6 +135,13 @@ Detections = Annotated[str | None, typer.Option(
     help="Zoom-mode runs: a BOP detections JSON, or 'gt' (GT boxes: an oracle); default: the "
     "detector among the --run folders.", metavar="FILE|gt")]  # fmt: skip
 Split = Annotated[str, typer.Option(help="Split folder.")]
+Targets = Annotated[Path | None, typer.Option(
+    help="Targets file (default: DATASET/test_targets_bop19.json).")]  # fmt: skip
+SaveCorrespondences = Annotated[Path | None, typer.Option(
+    help="Folder for correspondences (for `ncf analyze`).")]  # fmt: skip
+Strict = Annotated[bool, typer.Option(help="Refuse a dataset whose models differ from the runs'.")]
+Threshold = Annotated[float | None, typer.Option(
+    help="Heatmap peaks below this are no detections (default: the run's).")]  # fmt: skip
 
 
 def _print_version(value: bool) -> None:

@@ -11,23 +11,7 @@ from typing import Annotated
 
 import typer
 
-from ncf.app import arguments
-from ncf.app.arguments import (
-    Box,
-    DatasetOption,
-    DepthRange,
-    Detections,
-    Folder,
-    Image,
-    Intrinsics,
-    ObjId,
-    OneLineErrors,
-    Runs,
-    Split,
-    Version,
-    fail,
-    reports_bad_input,
-)
+from ncf.app import arguments as arg
 from ncf.app.options import build, config_options, with_options
 from ncf.app.progress import Progress
 from ncf.config import Device, InferenceConfig, TrainConfig
@@ -35,7 +19,7 @@ from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob
 
 app = typer.Typer(
-    cls=OneLineErrors,
+    cls=arg.OneLineErrors,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
@@ -44,14 +28,14 @@ app = typer.Typer(
 
 
 @app.callback()
-def main_options(version: Version = False) -> None:
+def main_options(version: arg.Version = False) -> None:
     """Neural Correspondence Field: 6DoF object pose from one RGB image, BOP datasets."""
 
 
 @app.command("check-dataset")
-@reports_bad_input
+@arg.reports_bad_input
 def check_dataset_command(
-    path: Folder,
+    path: arg.Folder,
     split: Annotated[str | None, typer.Option(help="Check only this split.")] = None,
     max_problems: Annotated[int, typer.Option(help="Print at most this many problems.")] = 50,
 ) -> None:
@@ -66,7 +50,7 @@ def check_dataset_command(
 
 
 @app.command("toy-dataset")
-@reports_bad_input
+@arg.reports_bad_input
 def toy_dataset_command(
     out: Annotated[Path, typer.Argument(help="Folder to write the dataset to.", metavar="OUT")],
     images: Annotated[int, typer.Option(min=1, help="Number of test views.")] = 3,
@@ -76,13 +60,13 @@ def toy_dataset_command(
     from ncf.synth.toy import write_toy_dataset
 
     if out.exists() and any(out.iterdir()):
-        raise fail(f"{out}: folder exists and is not empty")
+        raise arg.fail(f"{out}: folder exists and is not empty")
     write_toy_dataset(out, num_images=images, seed=seed)
     typer.echo(f"wrote a toy BOP dataset with {images} test views to {out}")
 
 
 @app.command("synth")
-@reports_bad_input
+@arg.reports_bad_input
 @with_options(config_options(SynthJob, skip=("config",)), config_options(SynthConfig))
 def synth_command(
     models: Annotated[Path | None, typer.Option(
@@ -96,16 +80,16 @@ def synth_command(
     from ncf.app.commands import synthesize
 
     if (models is None) == (objects is None):
-        raise fail("give exactly one of --models FOLDER or --objects builtin")
+        raise arg.fail("give exactly one of --models FOLDER or --objects builtin")
     if objects is not None and objects != "builtin":
-        raise fail(f"--objects: only 'builtin' is known, got {objects!r}")
+        raise arg.fail(f"--objects: only 'builtin' is known, got {objects!r}")
     job = build(SynthJob, options, config=build(SynthConfig, options))
     with Progress(f"synth {job.split}", "img", job.num_images) as bar:
         typer.echo(synthesize(job, models, workers, bar.update))
 
 
 @app.command("objects")
-@reports_bad_input
+@arg.reports_bad_input
 def objects_command(
     out: Annotated[Path, typer.Option(help="Models folder to write.", metavar="FOLDER")],
     force: Annotated[bool, typer.Option(help="Write into a non-empty folder.")] = False,
@@ -114,14 +98,14 @@ def objects_command(
     from ncf.synth.objects import write_builtin_models
 
     if out.exists() and any(out.iterdir()) and not force:
-        raise fail(f"{out}: folder exists and is not empty (--force writes into it)")
+        raise arg.fail(f"{out}: folder exists and is not empty (--force writes into it)")
     typer.echo(write_builtin_models(out))
 
 
 @app.command("preview")
-@reports_bad_input
+@arg.reports_bad_input
 def preview_command(
-    dataset: Folder,
+    dataset: arg.Folder,
     split: Annotated[str, typer.Option(help="Split folder.")],
     out: Annotated[Path, typer.Option(help="PNG file to write.", metavar="PNG")],
     count: Annotated[int, typer.Option(min=1, help="Images to show.")] = 8,
@@ -136,7 +120,7 @@ def preview_command(
 
 
 @app.command("evaluate")
-@reports_bad_input
+@arg.reports_bad_input
 def evaluate_command(
     dataset: Annotated[Path, typer.Option(help="BOP dataset folder (with models_eval/).")],
     out: Annotated[Path, typer.Option(help="Folder for scores, tables and errors.")],
@@ -146,8 +130,7 @@ def evaluate_command(
         help="Instead: a BOP detections JSON (recall at IoU ≥ 0.5, centre error).")] = None,
     split: Annotated[str | None, typer.Option(
         help="Split folder (default: from the results file name, e.g. test).")] = None,
-    targets: Annotated[Path | None, typer.Option(
-        help="Targets file (default: DATASET/test_targets_bop19.json).")] = None,
+    targets: arg.Targets = None,
     errors: Annotated[str, typer.Option(help="Comma-separated error types.")] = "vsd,mssd,mspd",
     dataset_name: Annotated[str | None, typer.Option(
         help="BOP dataset name for image size and VSD δ (default: from the file name).")] = None,
@@ -157,7 +140,7 @@ def evaluate_command(
     from ncf.eval import evaluate as ev
 
     if (results is None) == (detections is None):
-        raise fail("give --results (poses) or --detections (boxes)")
+        raise arg.fail("give --results (poses) or --detections (boxes)")
     if detections is not None:
         typer.echo(ev.evaluate_detections_to_folder(dataset, detections, out, split, targets))
         return
@@ -170,7 +153,7 @@ def evaluate_command(
 
 
 @app.command("analyze")
-@reports_bad_input
+@arg.reports_bad_input
 def analyze_command(
     dataset: Annotated[Path, typer.Option(help="BOP dataset folder.")],
     results: Annotated[list[Path], typer.Option(help="Results CSV; repeat for several methods.")],
@@ -178,7 +161,7 @@ def analyze_command(
     split: Annotated[str, typer.Option(help="Split folder.")] = "test",
     correspondences: Annotated[Path | None, typer.Option(
         help="Folder of SCENE_IM_OBJ.safetensors correspondences.")] = None,
-    targets: Annotated[Path | None, typer.Option(help="Targets file.")] = None,
+    targets: arg.Targets = None,
 ) -> None:  # fmt: skip
     """The paper's occlusion analyses: MSSD and correspondence inliers against visibility, and
     per-object AR of several methods (Table 2 layout)."""
@@ -201,11 +184,11 @@ def info_command(
     try:
         typer.echo(describe(preset))
     except KeyError as error:
-        raise fail(f"--preset: {error.args[0]}") from None
+        raise arg.fail(f"--preset: {error.args[0]}") from None
 
 
 @app.command("train")
-@reports_bad_input
+@arg.reports_bad_input
 @with_options(config_options(TrainConfig))
 def train_command(
     resume: Annotated[bool, typer.Option(help="Continue the run in --out.")] = False,
@@ -224,26 +207,24 @@ def train_command(
 
 
 @app.command("estimate")
-@reports_bad_input
+@arg.reports_bad_input
 @with_options(config_options(InferenceConfig))
 def estimate_command(
-    run: Runs,
-    dataset: DatasetOption = None,
-    split: Split = "test",
-    targets: Annotated[Path | None, typer.Option(help="Targets JSON.")] = None,
+    run: arg.Runs,
+    dataset: arg.DatasetOption = None,
+    split: arg.Split = "test",
+    targets: arg.Targets = None,
     out: Annotated[Path | None, typer.Option(help="Results CSV (BOP19) to write.")] = None,
-    image: Image = None,
-    K: Intrinsics = None,
-    obj_id: ObjId = None,
-    box: Box = None,
+    image: arg.Image = None,
+    K: arg.Intrinsics = None,
+    obj_id: arg.ObjId = None,
+    box: arg.Box = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="JSON of --image.")] = None,
     overlay: Annotated[Path | None, typer.Option(help="PNG of --image with the pose.")] = None,
-    depth_range: DepthRange = None,
-    detections: Detections = None,
-    save_correspondences: Annotated[Path | None, typer.Option(
-        help="Folder for correspondences (for `ncf analyze`).")] = None,
-    strict: Annotated[bool, typer.Option(
-        help="Refuse a dataset whose models differ from the runs'.")] = False,
+    depth_range: arg.DepthRange = None,
+    detections: arg.Detections = None,
+    save_correspondences: arg.SaveCorrespondences = None,
+    strict: arg.Strict = False,
     device: Annotated[Device, typer.Option(help="auto, cpu or cuda.")] = "auto",
     **options,
 ) -> None:  # fmt: skip
@@ -251,18 +232,18 @@ def estimate_command(
     from ncf.app import commands
 
     estimators, detector = commands.load_runs(run, device, build(InferenceConfig, options))
-    near_far = arguments.depth_range(depth_range)
+    near_far = arg.depth_range(depth_range)
     if image is not None:
         if dataset is not None or K is None or json_out is None:
-            raise fail("--image needs --K and --json (and no --dataset)")
-        given = arguments.box(box) if box is not None else None
+            raise arg.fail("--image needs --K and --json (and no --dataset)")
+        given = arg.box(box) if box is not None else None
         line = commands.estimate_image_command(estimators, detector, image,
-                                               arguments.intrinsics(K), obj_id, json_out,
+                                               arg.intrinsics(K), obj_id, json_out,
                                                overlay, near_far, given)  # fmt: skip
         typer.echo(line)
         return
     if dataset is None or out is None:
-        raise fail("give --dataset and --out (or --image, --K and --json)")
+        raise arg.fail("give --dataset and --out (or --image, --K and --json)")
     with Progress("estimate", "image") as bar:
         lines = commands.estimate_dataset(estimators, detector, dataset, split, out, targets,
                                           near_far, detections, save_correspondences, strict,
@@ -272,27 +253,30 @@ def estimate_command(
 
 
 @app.command("detect")
-@reports_bad_input
+@arg.reports_bad_input
 def detect_command(
     run: Annotated[Path, typer.Option(help="Detector run folder (`ncf train --method detector`).")],
     out: Annotated[Path, typer.Option(help="BOP detections JSON to write.")],
-    dataset: DatasetOption = None,
-    split: Split = "test",
-    image: Image = None,
+    dataset: arg.DatasetOption = None,
+    split: arg.Split = "test",
+    image: arg.Image = None,
+    threshold: arg.Threshold = None,
     device: Annotated[Device, typer.Option(help="auto, cpu or cuda.")] = "auto",
 ) -> None:  # fmt: skip
     """2D detections of the run's objects: every image of a split, or one image (BOP JSON)."""
     from ncf.app import commands
 
     if (dataset is None) == (image is None):
-        raise fail("give --dataset (a split) or --image")
+        raise arg.fail("give --dataset (a split) or --image")
+    config = build(InferenceConfig, {"detection_threshold": threshold})
     with Progress("detect", "image") as bar:
-        count, images = commands.detect(run, out, dataset, split, image, device, bar.update)
+        count, images = commands.detect(run, out, dataset, split, image, device, bar.update,
+                                        config)  # fmt: skip
     typer.echo(f"{count} detections in {images} images → {out}")
 
 
 @app.command("visualize")
-@reports_bad_input
+@arg.reports_bad_input
 def visualize_command(
     run: Annotated[Path, typer.Option(help="Run folder of `ncf train`.")],
     out: Annotated[Path, typer.Option(help="Folder for the pictures.")],
@@ -300,33 +284,33 @@ def visualize_command(
     split: Annotated[str, typer.Option(help="Split of --dataset.")] = "test",
     scene_id: Annotated[int | None, typer.Option(help="Scene of --dataset.")] = None,
     im_id: Annotated[int | None, typer.Option(help="Image of --dataset.")] = None,
-    obj_id: ObjId = None,
-    image: Image = None,
-    K: Intrinsics = None,
-    depth_range: DepthRange = None,
+    obj_id: arg.ObjId = None,
+    image: arg.Image = None,
+    K: arg.Intrinsics = None,
+    depth_range: arg.DepthRange = None,
 ) -> None:  # fmt: skip
     """Pictures of one estimate: pose overlay, coloured correspondences, reconstructed mesh."""
     from ncf.app import commands
     from ncf.methods.registry import load_estimator
 
     estimator = load_estimator(run)
-    near_far = arguments.depth_range(depth_range)
+    near_far = arg.depth_range(depth_range)
     if dataset is not None:
         if scene_id is None or im_id is None:
-            raise fail("--dataset needs --scene-id and --im-id")
+            raise arg.fail("--dataset needs --scene-id and --im-id")
         figures = commands.visualize_view(estimator, out, dataset, split, scene_id, im_id,
                                           obj_id, near_far)  # fmt: skip
     else:
         if image is None or K is None:
-            raise fail("give --dataset/--scene-id/--im-id, or --image with --K")
-        figures = commands.visualize_image(estimator, out, image, arguments.intrinsics(K), obj_id,
+            raise arg.fail("give --dataset/--scene-id/--im-id, or --image with --K")
+        figures = commands.visualize_image(estimator, out, image, arg.intrinsics(K), obj_id,
                                            near_far)  # fmt: skip
     for name, path in figures.files.items():
         typer.echo(f"{name:16s} {path}")
 
 
 @app.command("demo")
-@reports_bad_input
+@arg.reports_bad_input
 def demo_command(
     out: Annotated[Path, typer.Option(help="Output folder (data, results, report.html).")] = Path(
         "outputs/demo"),

@@ -244,12 +244,13 @@ def estimate_dataset(estimators: dict[int, PoseEstimator], detector: TrainedDete
 
 
 def detect(run: Path, out: Path, dataset: Path | None, split: str, image: Path | None,
-           device: str = "auto", progress=lambda done, total: None) -> tuple[int, int]:
+           device: str = "auto", progress=lambda done, total: None,
+           config: InferenceConfig | None = None) -> tuple[int, int]:  # fmt: skip
     """``ncf detect``: BOP detections of a detector run for every image of a split (or one
     image, as scene 0, image 0) into ``out``; returns (detections, images)."""
     from ncf.bop.detections import save_detections
 
-    detector = load_estimator(run, device=device)
+    detector = load_estimator(run, device=device, config=config)
     if not isinstance(detector, TrainedDetector):
         raise DataError(run, None, "not a detector run (`ncf train --method detector`)")
     found: list[Detection] = []

@@ -5,6 +5,7 @@ writes BOP detections with."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -140,6 +141,8 @@ class TrainedDetector(NetworkEstimator):
         the image's pixels; each carries the seconds the detector took."""
         began = time.perf_counter()
         cfg = self.cfg.detector
+        if self.config.detection_threshold is not None:
+            cfg = dataclasses.replace(cfg, score_threshold=self.config.detection_threshold)
         scale, dx, dy = letterbox(rgb.shape[1], rgb.shape[0], cfg)
         image = self.image_batch(image_tensor(warp_to_input(rgb, scale, dx, dy, cfg)))
         with self.autocast():

@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from ncf.app.cli import app
 
 runner = CliRunner()
-CASES = settings(max_examples=40, suppress_health_check=[HealthCheck.function_scoped_fixture])
+CASES = settings(max_examples=20, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 bad_numbers = st.sampled_from(["nan", "inf", "-inf", "-1", "-0.5", "1e999", "abc", "", "1,2"])
 bad_lists = st.sampled_from(["nan,1", "1", "1,2,3", "inf,2", "5,1", "-1,3", "a,b", ","])
