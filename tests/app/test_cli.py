@@ -230,3 +230,12 @@ def test_an_unknown_option_or_a_bad_value_is_one_line():
         assert result.exit_code == 2
         (line,) = result.stderr.strip().splitlines()
         assert line.startswith("error: ") and needle in line
+
+
+def test_objects_into_a_non_empty_folder_refuses_unless_forced(tmp_path):
+    (tmp_path / "keep.txt").write_text("mine")
+    refused = runner.invoke(app, ["objects", "--out", str(tmp_path)])
+    assert refused.exit_code == 2 and "--force" in refused.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+    forced = runner.invoke(app, ["objects", "--out", str(tmp_path), "--force"])
+    assert forced.exit_code == 0 and (tmp_path / "obj_000004.ply").is_file()
