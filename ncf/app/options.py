@@ -221,6 +221,18 @@ def build(cls: type, values: dict[str, Any], prefix: str = "", **fixed: Any) -> 
     return cls(**kwargs)
 
 
+def _without_implicit_optional(hint: object) -> object:
+    """``Annotated[X | None, ...]`` as written: Python 3.10's ``get_type_hints`` wraps a
+    parameter whose default is None in ``Optional[...]``, which hides the ``Annotated`` metadata
+    (the option's name and help) from typer."""
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) is typing.Union and type(None) in args:
+        annotated = [a for a in args if typing.get_origin(a) is typing.Annotated]
+        if len(annotated) == 1:
+            return annotated[0]
+    return hint
+
+
 def with_options(*groups: list[inspect.Parameter]) -> Callable[[Callable], Callable]:
     """Gives a command function the generated options (after its own parameters); the
     function receives them as keyword arguments."""
@@ -228,7 +240,7 @@ def with_options(*groups: list[inspect.Parameter]) -> Callable[[Callable], Calla
     def decorate(fn: Callable) -> Callable:
         hints = typing.get_type_hints(fn, include_extras=True)  # postponed annotations resolved
         parameters = inspect.signature(fn).parameters.values()
-        own = [p.replace(annotation=hints.get(p.name, p.annotation))
+        own = [p.replace(annotation=_without_implicit_optional(hints.get(p.name, p.annotation)))
                for p in parameters if p.kind != p.VAR_KEYWORD]  # fmt: skip
         seen = {p.name for p in own}
         extra = [p for group in groups for p in group if p.name not in seen]

@@ -239,3 +239,18 @@ def test_objects_into_a_non_empty_folder_refuses_unless_forced(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
     forced = runner.invoke(app, ["objects", "--out", str(tmp_path), "--force"])
     assert forced.exit_code == 0 and (tmp_path / "obj_000004.ply").is_file()
+
+
+def test_options_defaulting_to_none_keep_their_name_and_help_on_every_python():
+    """Python 3.10's get_type_hints wraps ``Annotated[X | None, Option]`` with default None in
+    Optional[...]; typer then loses the option's name (``--json`` became ``--json-out``)."""
+    from typing import Annotated, Optional
+
+    from ncf.app.options import _without_implicit_optional
+
+    annotated = Annotated[Optional[int], "option"]  # noqa: UP045
+    assert _without_implicit_optional(Optional[annotated]) is annotated  # noqa: UP045
+    assert _without_implicit_optional(annotated) is annotated
+    assert _without_implicit_optional(Optional[int]) == Optional[int]  # noqa: UP045
+    help_text = runner.invoke(app, ["estimate", "--help"], terminal_width=200).output
+    assert "--json " in help_text and "JSON of --image" in help_text
