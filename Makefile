@@ -13,12 +13,12 @@ setup: $(STAMP)
 system-deps:
 	@bash scripts/ensure_system_deps.sh
 
-$(STAMP): pyproject.toml constraints.txt scripts/ensure_system_deps.sh
+$(STAMP): pyproject.toml constraints.txt constraints-py310.txt scripts/ensure_system_deps.sh
 	@bash scripts/ensure_system_deps.sh
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 10) else "ncf needs Python >= 3.10; found " + sys.version.split()[0])'
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -c $$($(BIN)/python -c 'import sys; print("constraints-py310.txt" if sys.version_info < (3, 11) else "constraints.txt")') -e ".[dev]"
 	@touch $(STAMP)
 
 demo: $(STAMP)
