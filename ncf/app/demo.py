@@ -204,6 +204,10 @@ def run_demo(
         from ncf.errors import DataError
 
         raise DataError(runs_dir or WEIGHTS, None, "no runs found; run `ncf demo --train`")
+    targets = _common_targets(data, split, runs, out / "eval" / f"targets_bop19_{split}.json")
+    if targets is not None:
+        say(f"   evaluating on the targets of objects {_common_objects(runs)} (those every "
+            f"method has a model for): {targets}")  # fmt: skip
     detector_paths = [r.path for r in runs.get("detector", [])]
     _, detector = load_runs(detector_paths) if detector_paths else ({}, None)
     if detector is not None:
@@ -211,7 +215,8 @@ def run_demo(
 
         boxes = out / "detections" / f"detector_demo-{split}.json"
         detect(detector.run.path, boxes, data, split, None)
-        summary = evaluate_detections_to_folder(data, boxes, out / "eval" / "detector", split)
+        summary = evaluate_detections_to_folder(data, boxes, out / "eval" / "detector", split,
+                                                targets)  # fmt: skip
         say("   " + summary.replace("\n", "\n   "))
     rows = [(m, METHOD_NAMES[m], detector) for m in METHODS if m in runs]
     if any(run.model.zoom is not None for run in runs.get("ncf", [])):
@@ -227,7 +232,7 @@ def run_demo(
                        correspondences_dir=out / "correspondences" / slug,
                        progress=bar(f"estimate {name}", recipe.test_images),
                        detections=source if needs else None)  # fmt: skip
-        evaluation = evaluate(data, split, csv)
+        evaluation = evaluate(data, split, csv, targets)
         write_evaluation(out / "eval" / slug, evaluation)
         methods[name] = DemoMethod(estimators, evaluation, recipe_of(runs[method]),
                                    source if needs else None)  # fmt: skip
@@ -245,6 +250,30 @@ def run_demo(
     report = write_report(out, data, methods, mssd, inliers, recipe, split)
     say(f"done: open {report}")
     return DemoResult(out, report, {k: v.scores for k, v in evaluations.items()})
+
+
+def _common_objects(runs: dict[str, list[Run]]) -> list[int]:
+    """The objects that every pose method among ``runs`` has a model for."""
+    covered = [{i for run in rs for i in run.obj_ids} for m, rs in runs.items() if m in METHODS]
+    return sorted(set.intersection(*covered))
+
+
+def _common_targets(data: Path, split: str, runs: dict[str, list[Run]], path: Path
+                    ) -> Path | None:  # fmt: skip
+    """Writes the split's BOP'19 targets of the objects every method covers to ``path`` and
+    returns it; None when they are all the split's targets (methods that lack a model for an
+    object would otherwise score its targets as misses, and the rows would not compare)."""
+    from ncf.bop import load_targets
+    from ncf.bop.files import save_json
+
+    targets = load_targets(data / "test_targets_bop19.json")
+    objects = set(_common_objects(runs))
+    kept = [t for t in targets if t.obj_id in objects and t.obj_id is not None]
+    if len(kept) == len(targets):
+        return None
+    save_json(path, [{"scene_id": t.scene_id, "im_id": t.im_id, "obj_id": t.obj_id,
+                      "inst_count": t.inst_count} for t in kept])  # fmt: skip
+    return path
 
 
 def _slug(name: str) -> str:

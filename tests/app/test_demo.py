@@ -1,3 +1,4 @@
+import json
 import shutil
 
 from ncf.app.demo import DemoRecipe, find_runs, run_demo
@@ -25,6 +26,10 @@ def test_demo_pipeline_writes_a_report(tiny_run, tiny_baseline_run, tmp_path):
     gallery = list((tmp_path / "demo" / "gallery").rglob("overlay.png"))
     assert gallery, "the gallery has at least one estimate"
     assert any("AR" in line for line in lines)
+    # the runs know object 1 only: the other objects' targets would score as misses
+    targets = json.loads((tmp_path / "demo" / "eval" / "targets_bop19_test.json").read_text())
+    assert targets and {t["obj_id"] for t in targets} == {1}
+    assert any("targets of objects [1]" in line for line in lines)
 
 
 def test_runs_are_found_by_their_config_not_their_name(tiny_run, tiny_baseline_run, tmp_path):
@@ -60,5 +65,7 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     assert (tmp_path / "demo" / "data" / "test5").is_dir()
     assert (tmp_path / "demo" / "eval" / "ncf-gt-boxes" / "scores_bop19.json").is_file()
     assert any("recall_bbox_obj" in line for line in lines)  # the detector's own scores
+    targets = json.loads((tmp_path / "demo" / "eval" / "targets_bop19_test5.json").read_text())
+    assert {t["obj_id"] for t in targets} <= {1, 2}
     page = result.report.read_text()
     assert "Per visible fraction" in page and "NCF, GT boxes" in page
