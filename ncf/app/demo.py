@@ -266,7 +266,7 @@ def _common_targets(data: Path, split: str, runs: dict[str, list[Run]], path: Pa
     from ncf.bop import load_targets
     from ncf.bop.files import save_json
 
-    targets = load_targets(data / "test_targets_bop19.json")
+    targets = load_targets(_dataset(data).targets_path(split))
     objects = set(_common_objects(runs))
     kept = [t for t in targets if t.obj_id in objects and t.obj_id is not None]
     if len(kept) == len(targets):

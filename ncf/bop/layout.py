@@ -161,6 +161,14 @@ class BopDataset:
                 return load_sensor_camera(path)
         return None
 
+    def targets_path(self, split: str = "test") -> Path:
+        """The BOP'19 targets of ``split``: ``test_targets_bop19.json`` for BOP's ``test``;
+        another test split of ours (``test5``: ``ncf demo --test-seed 5``) has its own
+        ``test5_targets_bop19.json`` when it exists, so that writing one split's targets does
+        not change another's."""
+        own = self.root / f"{split}_targets_bop19.json"
+        return own if split != "test" and own.is_file() else self.root / "test_targets_bop19.json"
+
     def targets(self, name: str = "test_targets_bop19.json") -> list[Target] | None:
         path = self.root / name
         return load_targets(path) if path.is_file() else None

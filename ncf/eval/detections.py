@@ -60,7 +60,7 @@ class DetectionScores:
 def evaluate_detections(dataset_root: str | Path, split: str, detections_path: str | Path,
                         targets_path: str | Path | None = None) -> DetectionScores:  # fmt: skip
     dataset = BopDataset(dataset_root)
-    path = Path(targets_path) if targets_path else dataset.root / "test_targets_bop19.json"
+    path = Path(targets_path) if targets_path else dataset.targets_path(split)
     if not path.is_file():
         raise DataError(path, None, "targets file not found (pass --targets)")
     targets = [t for t in load_targets(path) if t.obj_id is not None]

@@ -67,7 +67,7 @@ def evaluate(
     estimates = read_results(results_path)
     infos = dataset.models_info("models_eval")
     _check_estimates(results_path, estimates, infos)
-    targets_path = Path(targets_path) if targets_path else dataset.root / "test_targets_bop19.json"
+    targets_path = Path(targets_path) if targets_path else dataset.targets_path(split)
     if not targets_path.is_file():
         raise DataError(targets_path, None, "targets file not found (pass --targets)")
     targets = [t for t in load_targets(targets_path) if t.obj_id is not None]

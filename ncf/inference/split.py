@@ -57,13 +57,14 @@ def split_depth_range(dataset: BopDataset, split: str) -> tuple[float, float]:
 
 
 def split_targets(dataset: BopDataset, split: str, targets_file: Path | None) -> list[Target]:
-    """The BOP'19 targets (``targets_file`` or the dataset's test_targets_bop19.json) of the
-    split's scenes; without a targets file, every GT object instance of every image."""
+    """The BOP'19 targets (``targets_file`` or the split's targets file, see
+    :meth:`BopDataset.targets_path`) of the split's scenes; without a targets file, every GT
+    object instance of every image."""
     scene_ids = set(dataset.scene_ids(split))
-    if targets_file is not None or (dataset.root / "test_targets_bop19.json").is_file():
+    if targets_file is not None or dataset.targets_path(split).is_file():
         from ncf.bop.records import load_targets
 
-        path = targets_file or dataset.root / "test_targets_bop19.json"
+        path = targets_file or dataset.targets_path(split)
         targets = [t for t in load_targets(path) if t.scene_id in scene_ids]
         if any(t.obj_id is None for t in targets):
             raise DataError(path, "obj_id", "BOP'24 targets (no obj_id) are not supported")

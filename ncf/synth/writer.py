@@ -4,7 +4,8 @@ Layout written (docs/evaluation.md §2): ``models/`` and ``models_eval/`` (unifo
 with a computed ``models_info.json``, ``camera.json``, and ``SPLIT/SCENE/`` folders of at most
 ``scene_size`` images with rgb, depth (uint16 PNG × depth_scale), mask/, mask_visib/,
 scene_camera.json, scene_gt.json and scene_gt_info.json (calc_gt_info: 3× canvas, δ = 15 mm, on
-the depth as stored); test splits also get ``test_targets_bop19.json``.
+the depth as stored); test splits also get their BOP'19 targets (``test_targets_bop19.json``;
+another test split SPLIT, e.g. ``test5``, gets ``SPLIT_targets_bop19.json``).
 
 Reproducible: image (scene, im) draws from its own generator seeded by (seed, split, scene, im),
 so the bytes do not depend on the number of workers. Resumable: a scene is finished when its
@@ -373,4 +374,4 @@ def _write_targets(out: Path, job: SynthJob, scenes: dict[int, list[int]]) -> No
                 if info.visib_fract >= TARGET_MIN_VISIB_FRACT:
                     counts[gt.obj_id] = counts.get(gt.obj_id, 0) + 1
             targets += [bop.Target(scene_id, im_id, o, n) for o, n in sorted(counts.items())]
-    bop.save_targets(out / "test_targets_bop19.json", targets)
+    bop.save_targets(out / f"{job.split}_targets_bop19.json", targets)

@@ -63,6 +63,8 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
                       workers=1, say=lines.append, test_seed=5)  # fmt: skip
     assert set(result.scores) == {"NCF", "BL-full", "BL-visib", "NCF, GT boxes"}
     assert (tmp_path / "demo" / "data" / "test5").is_dir()
+    assert (tmp_path / "demo" / "data" / "test5_targets_bop19.json").is_file()
+    assert not (tmp_path / "demo" / "data" / "test_targets_bop19.json").exists()
     assert (tmp_path / "demo" / "eval" / "ncf-gt-boxes" / "scores_bop19.json").is_file()
     assert any("recall_bbox_obj" in line for line in lines)  # the detector's own scores
     targets = json.loads((tmp_path / "demo" / "eval" / "targets_bop19_test5.json").read_text())

@@ -204,3 +204,14 @@ def test_missing_dataset_and_split(tmp_path, toy_root):
         bop.BopDataset(tmp_path / "nothing")
     with pytest.raises(DataError, match=r"split not found \(have: test"):
         bop.BopDataset(toy_root).scene_ids("train_pbr")
+
+
+def test_each_test_split_reads_its_own_targets(tmp_path):
+    """BOP's ``test`` reads test_targets_bop19.json; another split ours wrote (``test5``) reads
+    its own file, and falls back to BOP's name when it has none."""
+    dataset = bop.BopDataset(tmp_path)
+    assert dataset.targets_path("test5") == tmp_path / "test_targets_bop19.json"
+    save_json(tmp_path / "test5_targets_bop19.json", [])
+    save_json(tmp_path / "test_targets_bop19.json", [])
+    assert dataset.targets_path("test5") == tmp_path / "test5_targets_bop19.json"
+    assert dataset.targets_path("test") == tmp_path / "test_targets_bop19.json"
