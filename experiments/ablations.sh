@@ -7,6 +7,10 @@ out=outputs/ablations
 data=outputs/builtin_benchmark/data
 [ -d "$data/test" ] || .venv/bin/ncf demo --out outputs/builtin_benchmark
 runs="--run ncf/weights/ncf --run ncf/weights/detector"
+# the targets of the objects every shipped method knows (the demo writes it when that is fewer
+# than the split's): objects without a model would count as misses
+targets=outputs/builtin_benchmark/eval/targets_bop19_test.json
+[ -f "$targets" ] && runs="$runs --targets $targets" && evaluate_targets="--targets $targets"
 mkdir -p "$out"
 table="$out/ablations.md"
 echo "| setting | AR | AR_VSD | AR_MSSD | AR_MSPD | time / image (s) |" > "$table"
@@ -14,7 +18,8 @@ echo "|---|---|---|---|---|---|" >> "$table"
 run_one() {  # name, extra estimate options
     csv="$out/$1_demo-test.csv"
     .venv/bin/ncf estimate $runs --dataset "$data" --split test --out "$csv" "${@:2}"
-    .venv/bin/ncf evaluate --dataset "$data" --results "$csv" --out "$out/eval" > /dev/null
+    .venv/bin/ncf evaluate --dataset "$data" --results "$csv" --out "$out/eval" \
+        ${evaluate_targets:-} > /dev/null
     .venv/bin/python - "$out/eval/$1_demo-test/scores_bop19.json" "$1" >> "$table" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))

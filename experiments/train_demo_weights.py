@@ -1,6 +1,7 @@
 """Trains the demo's models with the recipe (``DemoRecipe`` in ``ncf/app/demo.py``: one zoom-mode
-run per method for the four built-in objects — NCF, BL-full, BL-visib, the same budget — and the
-detector) into outputs/final/, and copies them into ncf/weights/. Resumable: rerun to go on.
+run per method for the pebble — NCF, BL-full, BL-visib, the same budget — and the detector of
+the four built-in objects) into outputs/final/, and copies them into ncf/weights/. Resumable:
+rerun to go on.
 
     experiments/demo_data.sh                       # the training data (once)
     OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py ncf detector &

@@ -3,8 +3,9 @@
 Synthesises an occluded test split of the four built-in objects (any seed: the scores must hold
 on every draw of the distribution), estimates every target with NCF and both 2D-3D baselines
 (the runs shipped in ``ncf/weights``, trained by :func:`train_models` — what
-``experiments/train_demo_weights.sh`` runs), evaluates them with the BOP metrics, runs the
-occlusion analyses and writes ``report.html``. Zoom-mode runs look through the shipped detector;
+``experiments/train_demo_weights.py`` runs), evaluates them with the BOP metrics on the targets
+of the objects every method has a model for, runs the occlusion analyses and writes
+``report.html``. Zoom-mode runs look through the shipped detector;
 an extra row gives NCF through the GT boxes (an oracle: what a perfect detector would give).
 Every step is resumable: rerunning continues where an interrupted run stopped.
 """
@@ -24,11 +25,15 @@ from ncf.synth.writer import SynthJob, synthesize
 WEIGHTS = Path(__file__).resolve().parent.parent / "weights"
 METHODS = ("ncf", "bl-full", "bl-visib")
 OBJECTS = (1, 2, 3, 4)
+POSE_OBJECTS = (1,)
+"""The objects of the shipped pose models: the pebble (a CPU trains one object to a useful pose
+in ~1.5 h; four objects in one network need about four times the views)."""
 METHOD_NAMES = {"ncf": "NCF", "bl-full": "BL-full", "bl-visib": "BL-visib"}
 
 
 POSE_TRAINING = TrainConfig(
-    dataset="", split="", obj_ids=OBJECTS, out="", preset="zoom", steps=30_000, batch_size=16,
+    dataset="", split="", obj_ids=POSE_OBJECTS, out="", preset="zoom", steps=20_000,
+    batch_size=16,
     lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=500, precision="bf16",
     roll_deg=180.0, jitter_scale=0.25, val_every=1250, val_examples=48, val_poses=48,
     checkpoint_every=625,
