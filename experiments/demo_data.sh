@@ -2,10 +2,10 @@
 # The synthetic data of the demo's distribution (DemoRecipe in ncf/app/demo.py: the four
 # built-in objects, 320×240, 300–700 mm, upper hemisphere, 60 % of the targets occluded), for
 # training and the training experiments. Resumable; the same seeds give the same files.
-#   train_synth  1,500 images, seed 10 (the demo's training split)
-#   val_synth       40 images, seed 11 (the demo's validation split)
-#   val_zoom       200 images, seed 13 (held-out validation of the experiments)
-#   train_big   10,000 images, seed 20 (more renders)
+#   train_synth  1,500 images, seed 10 (the levers' base: experiments/levers.sh)
+#   val_synth       40 images, seed 11 (a small validation split)
+#   val_zoom       200 images, seed 13 (the validation split of the recipe and the levers)
+#   train_big   10,000 images, seed 20 (the recipe's training split: the shipped models)
 # The demo's test split uses seed 12; none of these seeds is a test seed.
 set -euo pipefail
 data=${DATA:-outputs/demo_training/data}

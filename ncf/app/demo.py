@@ -252,7 +252,8 @@ def run_demo(
         for name in methods
         if (out / "correspondences" / _slug(name)).is_dir()
     }
-    report = write_report(out, data, methods, mssd, inliers, recipe, split)
+    report = write_report(out, data, methods, mssd, inliers, recipe, split,
+                          _common_objects(runs) if targets is not None else None)
     say(f"done: open {report}")
     return DemoResult(out, report, {k: v.scores for k, v in evaluations.items()})
 

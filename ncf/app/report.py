@@ -224,8 +224,10 @@ def _slug(name: str) -> str:
 
 
 def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: dict,
-                 inliers: dict, recipe, split: str = "test") -> Path:  # fmt: skip
-    """Writes out/report.html (+ occlusion.png and the gallery) and returns its path."""
+                 inliers: dict, recipe, split: str = "test",
+                 scored_objects: list[int] | None = None) -> Path:  # fmt: skip
+    """Writes out/report.html (+ occlusion.png and the gallery) and returns its path;
+    ``scored_objects``: the objects whose targets were evaluated (None: all of them)."""
     from ncf.synth.objects import builtin_objects
 
     names = {k: v.name for k, v in builtin_objects().items()}
@@ -235,14 +237,17 @@ def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: di
     roll = f", camera roll ±{trained['roll_deg']:g}°" if trained["roll_deg"] else ""
     settings = (f"{recipe.test_images} test images {recipe.width}×{recipe.height}, built-in "
                 f"objects at {recipe.depth_range[0]:.0f}–{recipe.depth_range[1]:.0f} mm, 60 % of "
-                f"the targets occluded; models: {trained['preset']} preset, {trained['steps']} "
-                f"steps of batch {trained['batch_size']} ({trained['optimizer']}, lr "
-                f"{trained['lr']:g}{roll}) on {recipe.train_images} synthetic images")  # fmt: skip
-    have = "; ".join(f"{name}: objects {', '.join(map(str, sorted(m.estimators)))}"
-                     for name, m in methods.items())  # fmt: skip
+                f"the targets occluded; models: {trained['preset']} preset, batch "
+                f"{trained['batch_size']} ({trained['optimizer']}, lr {trained['lr']:g}{roll}) "
+                f"on {recipe.train_images} synthetic images")  # fmt: skip
+    have = "; ".join(f"{name}: objects {', '.join(map(str, sorted(m.estimators)))}, "
+                     f"{m.trained['steps']} steps" for name, m in methods.items())  # fmt: skip
+    scored = ("all targets" if scored_objects is None else
+              f"the targets of objects {', '.join(map(str, scored_objects))} (those every "
+              f"method has a model for)")  # fmt: skip
     body = f"""
 <h1>NCF demo: 6DoF pose from one RGB image, built-in objects</h1>
-<p class="small">Models used: {html.escape(have)}; objects without a model count as missed.
+<p class="small">Models used: {html.escape(have)}. Scored: {html.escape(scored)}.
 Zoom-mode runs look through the shipped detector; "{html.escape(ORACLE)}" looks through the GT
 boxes instead (an oracle: what a perfect detector would give).</p>
 <p class="small">{html.escape(settings)}. BOP'19 metrics computed by <code>ncf evaluate</code>

@@ -30,6 +30,7 @@ def test_demo_pipeline_writes_a_report(tiny_run, tiny_baseline_run, tmp_path):
     targets = json.loads((tmp_path / "demo" / "eval" / "targets_bop19_test.json").read_text())
     assert targets and {t["obj_id"] for t in targets} == {1}
     assert any("targets of objects [1]" in line for line in lines)
+    assert "Scored: the targets of objects 1 (those every method has a model for)" in page
 
 
 def test_runs_are_found_by_their_config_not_their_name(tiny_run, tiny_baseline_run, tmp_path):
