@@ -4,7 +4,7 @@
 # pebble), one instance per image, no distractors, no occluders, no table, always seen from the
 # same direction (only the roll about the viewing axis varies), 300–700 mm. Trains the zoom
 # preset for 48,000 views (~15 min on one core) and estimates held-out images of the same
-# distribution through GT boxes: AR and pose recall should be high (see the README).
+# distribution through GT boxes: AR and pose recall should be high (a broken pipeline gives 0).
 set -euo pipefail
 out=outputs/positive_control
 easy=(--objects builtin --obj-ids 1 --width 320 --height 240 --depth-range 300,700
