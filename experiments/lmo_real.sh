@@ -35,24 +35,23 @@ done
 .venv/bin/ncf detect --run "$out/detector" --dataset "$lmo" --split test \
     --out "$out/detector_lmo-test.json"
 .venv/bin/ncf evaluate --dataset "$lmo" --detections "$out/detector_lmo-test.json" --out "$out/eval"
+# estimate_and_evaluate DATASET SPLIT RESULTS_CSV RUN_OPTIONS...: MSSD + MSPD (no depth needed)
+estimate_and_evaluate() {
+    local dataset=$1 split=$2 csv=$3
+    shift 3
+    .venv/bin/ncf estimate "$@" --dataset "$dataset" --split "$split" --out "$csv" --levels 1 \
+        --precision bf16
+    .venv/bin/ncf evaluate --dataset "$dataset" --results "$csv" --errors mssd,mspd --out "$out/eval"
+}
 for method in ncf bl-full; do
-    name=${method//-/}
-    .venv/bin/ncf estimate --run "$out/$method" --run "$out/detector" --dataset "$lmo" \
-        --split test --out "$out/${name}_lmo-test.csv" --levels 1 --precision bf16
-    .venv/bin/ncf evaluate --dataset "$lmo" --results "$out/${name}_lmo-test.csv" \
-        --errors mssd,mspd --out "$out/eval"
+    estimate_and_evaluate "$lmo" test "$out/${method//-/}_lmo-test.csv" \
+        --run "$out/$method" --run "$out/detector"
 done
-.venv/bin/ncf estimate --run "$out/ncf" --detections gt --dataset "$lmo" --split test \
-    --out "$out/ncfgtboxes_lmo-test.csv" --levels 1 --precision bf16
-.venv/bin/ncf evaluate --dataset "$lmo" --results "$out/ncfgtboxes_lmo-test.csv" \
-    --errors mssd,mspd --out "$out/eval"
+estimate_and_evaluate "$lmo" test "$out/ncfgtboxes_lmo-test.csv" --run "$out/ncf" --detections gt
 # The synthetic-to-real gap: the same models on held-out renders of the same distribution.
 synth test_synth 100 32
 for method in ncf bl-full; do
-    name=${method//-/}
-    .venv/bin/ncf estimate --run "$out/$method" --run "$out/detector" --dataset "$data" \
-        --split test_synth --out "$out/${name}_lmosynth-test-synth.csv" --levels 1 --precision bf16
-    .venv/bin/ncf evaluate --dataset "$data" --results "$out/${name}_lmosynth-test-synth.csv" \
-        --errors mssd,mspd --out "$out/eval"
+    estimate_and_evaluate "$data" test_synth "$out/${method//-/}_lmosynth-test-synth.csv" \
+        --run "$out/$method" --run "$out/detector"
 done
 for f in "$out"/eval/*/per_object.md; do echo "== $f"; cat "$f"; done

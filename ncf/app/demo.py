@@ -209,9 +209,10 @@ def run_demo(
         from ncf.errors import DataError
 
         raise DataError(runs_dir or WEIGHTS, None, "no runs found; run `ncf demo --train`")
-    targets = _common_targets(data, split, runs, out / "eval" / f"targets_bop19_{split}.json")
+    scored = _common_objects(runs)
+    targets = _common_targets(data, split, scored, out / "eval" / f"targets_bop19_{split}.json")
     if targets is not None:
-        say(f"   evaluating on the targets of objects {_common_objects(runs)} (those every "
+        say(f"   evaluating on the targets of objects {scored} (those every "
             f"method has a model for): {targets}")  # fmt: skip
     detector_paths = [r.path for r in runs.get("detector", [])]
     _, detector = load_runs(detector_paths) if detector_paths else ({}, None)
@@ -253,7 +254,7 @@ def run_demo(
         if (out / "correspondences" / _slug(name)).is_dir()
     }
     report = write_report(out, data, methods, mssd, inliers, recipe, split,
-                          _common_objects(runs) if targets is not None else None)
+                          scored if targets is not None else None)
     say(f"done: open {report}")
     return DemoResult(out, report, {k: v.scores for k, v in evaluations.items()})
 
@@ -264,21 +265,18 @@ def _common_objects(runs: dict[str, list[Run]]) -> list[int]:
     return sorted(set.intersection(*covered))
 
 
-def _common_targets(data: Path, split: str, runs: dict[str, list[Run]], path: Path
+def _common_targets(data: Path, split: str, objects: list[int], path: Path
                     ) -> Path | None:  # fmt: skip
-    """Writes the split's BOP'19 targets of the objects every method covers to ``path`` and
+    """Writes the split's BOP'19 targets of ``objects`` (those every method covers) to ``path`` and
     returns it; None when they are all the split's targets (methods that lack a model for an
     object would otherwise score its targets as misses, and the rows would not compare)."""
-    from ncf.bop import load_targets
-    from ncf.bop.files import save_json
+    from ncf.bop import load_targets, save_targets
 
-    targets = load_targets(_dataset(data).targets_path(split))
-    objects = set(_common_objects(runs))
-    kept = [t for t in targets if t.obj_id in objects and t.obj_id is not None]
+    targets, wanted = load_targets(_dataset(data).targets_path(split)), set(objects)
+    kept = [t for t in targets if t.obj_id in wanted]
     if len(kept) == len(targets):
         return None
-    save_json(path, [{"scene_id": t.scene_id, "im_id": t.im_id, "obj_id": t.obj_id,
-                      "inst_count": t.inst_count} for t in kept])  # fmt: skip
+    save_targets(path, kept)
     return path
 
 
