@@ -5,7 +5,7 @@ with 1 and 2 levels, the share of the dense ones that coarse-to-fine finds, the 
 the field time. The network's SDF beyond δ is untrained, so this measures the heuristic (sign
 changes + |s| < δ) where it matters.
 
-    .venv/bin/python bench/coarse_to_fine.py --run ncf/weights/ncf_obj01 \\
+    .venv/bin/python bench/coarse_to_fine.py --run ncf/weights/pebble_ncf \\
         --dataset outputs/demo/data --split test --images 10 --depth-range 300,700
 """
 

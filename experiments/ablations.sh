@@ -6,7 +6,7 @@ set -euo pipefail
 out=outputs/ablations
 data=outputs/builtin_benchmark/data
 [ -d "$data/test" ] || .venv/bin/ncf demo --out outputs/builtin_benchmark
-runs="--run ncf/weights/ncf --run ncf/weights/detector"
+runs="--run ncf/weights/pebble_ncf --run ncf/weights/detector"
 # the targets of the objects every shipped method knows (the demo writes it when that is fewer
 # than the split's): objects without a model would count as misses
 targets=outputs/builtin_benchmark/eval/targets_bop19_test.json

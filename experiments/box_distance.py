@@ -8,7 +8,7 @@ lateral error). Prints the median and 90th percentile of the relative distance e
 centre offset per object; the training jitter (±10 % distance, ±0.15 r centre) should cover
 them.
 
-    .venv/bin/python experiments/box_distance.py --run ncf/weights/ncf \\
+    .venv/bin/python experiments/box_distance.py --run ncf/weights/pebble_ncf \\
         --dataset outputs/demo_training/data --split val_zoom
 """
 

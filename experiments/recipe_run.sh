@@ -16,6 +16,6 @@ mkdir -p outputs/final
 OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} .venv/bin/ncf train --method "$method" \
     --dataset outputs/demo_training/data --split train_big --obj-ids "$objects" \
     --out "outputs/final/$name" --preset zoom --optimizer adam --lr 1e-3 --schedule cosine \
-    --warmup-steps 500 --precision bf16 --batch-size 16 --steps "$steps" --roll-deg 180 \
+    --warmup-steps 500 --precision auto --batch-size 16 --steps "$steps" --roll-deg 180 \
     --jitter-scale 0.25 --val-split val_zoom --val-every 1250 --val-examples 48 --val-poses 48 \
     --checkpoint-every 625 --log-every 50 --resume "$@" >> "outputs/final/$name.log" 2>&1

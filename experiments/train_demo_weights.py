@@ -1,14 +1,16 @@
 """Trains the demo's models with the recipe (``DemoRecipe`` in ``ncf/app/demo.py``: one zoom-mode
-run per method for the pebble — NCF, BL-full, BL-visib, the same budget — and the detector of
-the four built-in objects) into outputs/final/, and copies them into ncf/weights/. Resumable:
-rerun to go on.
+run per pose method and built-in object — ``pebble_ncf``, ``pebble_bl-full``, ``pebble_bl-visib``,
+``box_ncf``, ... with the same budget — and the detector of the four objects) into
+outputs/final/, and copies the finished ones into ncf/weights/. Resumable: rerun to go on.
 
-    experiments/demo_data.sh                       # the training data (once)
-    OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py ncf detector &
-    OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py bl-full bl-visib
-    .venv/bin/python experiments/train_demo_weights.py --copy   # only copy finished runs
+    experiments/demo_data.sh                                  # the training data (once)
+    OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py pebble_ncf detector &
+    OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py pebble_bl-full
+    .venv/bin/python experiments/train_demo_weights.py --copy     # only copy finished runs
+    .venv/bin/python experiments/train_demo_weights.py --list     # the recipe's run names
 
-One core per process; the README says how long each run took.
+One core per process (or OMP_NUM_THREADS=2 for one run on two cores); the README says how long
+each run took on which CPU.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ import argparse
 import shutil
 from pathlib import Path
 
-from ncf.app.demo import METHODS, train_models
+from ncf.app.demo import train_models, training_configs
+from ncf.runs import Run
 
 DATA = Path("outputs/demo_training/data")
 RUNS = Path("outputs/final")
@@ -30,6 +33,10 @@ def copy(name: str) -> None:
     source, target = RUNS / name, WEIGHTS / name
     if not (source / "weights.safetensors").is_file():
         return
+    run = Run.read(source)
+    if (run.trained_steps() or 0) < run.train["steps"]:
+        print(f"{source}: {run.trained_steps()} of {run.train['steps']} steps, not copied")
+        return
     if target.exists():
         shutil.rmtree(target)
     shutil.copytree(source / "objects", target / "objects")
@@ -41,9 +48,17 @@ def copy(name: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("names", nargs="*", default=[*METHODS, "detector"])
+    recipe = list(training_configs(DATA, RUNS))
+    parser.add_argument("names", nargs="*", default=recipe, help="runs of the recipe (all)")
     parser.add_argument("--copy", action="store_true", help="only copy the finished runs")
+    parser.add_argument("--list", action="store_true", help="print the recipe's run names")
     args = parser.parse_args()
+    if args.list:
+        print("\n".join(recipe))
+        return
+    unknown = sorted(set(args.names) - set(recipe))
+    if unknown:
+        parser.error(f"not runs of the recipe: {', '.join(unknown)} (--list shows them)")
     if not args.copy:
         def show(name: str, step: int, total: int) -> None:
             print(f"\r{name}: {step}/{total}", end="", flush=True)

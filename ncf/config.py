@@ -21,7 +21,10 @@ MethodName = Literal["ncf", "bl-full", "bl-visib", "detector"]
 visible part), or the 2D detector that zoom-mode methods look through (detector presets)."""
 PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-96", "zoom-tiny",
                      "detector", "detector-tiny"]  # fmt: skip
-Precision = Literal["fp32", "bf16"]
+Precision = Literal["auto", "fp32", "bf16"]
+"""fp32, bf16 autocast, or auto: bf16 where the device computes it natively (CUDA with bf16,
+CPUs with AMX or AVX-512 BF16), fp32 elsewhere — a CPU without them emulates bf16 several times
+slower than fp32 (docs/training.md, "Throughput")."""
 Device = Literal["auto", "cpu", "cuda"]
 OptimizerName = Literal["rmsprop", "adam", "adamw"]
 Schedule = Literal["constant", "cosine"]
@@ -285,7 +288,8 @@ class TrainConfig:
     device: Device = "auto"
     """auto (CUDA when present), cpu or cuda."""
     precision: Precision = "fp32"
-    """fp32, or bf16 autocast (several times faster on CPUs with AMX and on GPUs)."""
+    """fp32, bf16 autocast (several times faster on CPUs with AMX and on GPUs), or auto (bf16
+    where native); config.json records the one that ran."""
     checkpoint_every: int = 200
     log_every: int = 10
     workers: int = 0
@@ -333,7 +337,7 @@ class InferenceConfig:
     chunk: int = 32_768
     """Query points per MLP call: bounds memory."""
     precision: Precision = "fp32"
-    """fp32 or bf16 (autocast on CPU AMX and CUDA)."""
+    """fp32, bf16 (autocast; fast on CPU AMX and CUDA) or auto (bf16 where native)."""
     seed: int = 0
     min_inliers: int = 3
     """Fewer RANSAC inliers than this count as no pose."""

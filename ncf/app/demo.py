@@ -25,16 +25,18 @@ from ncf.synth.writer import SynthJob, synthesize
 WEIGHTS = Path(__file__).resolve().parent.parent / "weights"
 METHODS = ("ncf", "bl-full", "bl-visib")
 OBJECTS = (1, 2, 3, 4)
-POSE_OBJECTS = (1,)
-"""The objects of the shipped pose models: the pebble (a CPU trains one object to a useful pose
-in ~1.5 h; four objects in one network need about four times the views)."""
+POSE_OBJECTS = OBJECTS
+"""The recipe trains one run per pose method and object (``<object>_<method>``, e.g.
+``pebble_ncf``): measured on this CPU, one network for four objects needs about four times the
+views of one object and sees fewer views per second, so per-object runs reach a useful pose
+sooner (docs/training.md). ``ncf/weights`` holds the runs trained so far."""
 METHOD_NAMES = {"ncf": "NCF", "bl-full": "BL-full", "bl-visib": "BL-visib"}
 
 
 POSE_TRAINING = TrainConfig(
-    dataset="", split="", obj_ids=POSE_OBJECTS, out="", preset="zoom", steps=20_000,
+    dataset="", split="", obj_ids=(1,), out="", preset="zoom", steps=20_000,
     batch_size=16,
-    lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=500, precision="bf16",
+    lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=500, precision="auto",
     roll_deg=180.0, jitter_scale=0.25, val_every=1250, val_examples=48, val_poses=48,
     checkpoint_every=625,
     log_every=50,
@@ -42,7 +44,7 @@ POSE_TRAINING = TrainConfig(
 DETECTOR_TRAINING = TrainConfig(
     dataset="", split="", obj_ids=OBJECTS, out="", preset="detector", method="detector",
     steps=8_000, batch_size=16, lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=300,
-    precision="bf16", val_every=500, val_examples=64, checkpoint_every=250, log_every=50,
+    precision="auto", val_every=500, val_examples=64, checkpoint_every=250, log_every=50,
 )
 
 
@@ -65,7 +67,9 @@ class DemoRecipe:
     val_images: int = 200
     val_seed: int = 13
     pose: TrainConfig = POSE_TRAINING
-    """The pose methods' training (NCF, BL-full and BL-visib alike: the same budget)."""
+    """The pose methods' training (NCF, BL-full and BL-visib alike: the same budget), one run per
+    object of ``pose_objects``."""
+    pose_objects: tuple[int, ...] = POSE_OBJECTS
     detector: TrainConfig = DETECTOR_TRAINING
     """The detection stage's training."""
 
@@ -94,15 +98,24 @@ def synthesize_split(
     return out
 
 
+def run_name(method: str, obj_id: int) -> str:
+    """The recipe's run of ``method`` for built-in object ``obj_id``: ``pebble_ncf``, ...."""
+    from ncf.synth.objects import builtin_objects
+
+    return f"{builtin_objects()[obj_id].name}_{method}"
+
+
 def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
                      ) -> dict[str, TrainConfig]:  # fmt: skip
-    """run name → the config that trains it: one run per method for all four objects, and the
-    detector."""
+    """run name → the config that trains it: one run per pose method and object, and the
+    detector of all four objects."""
     common = {"dataset": str(data), "split": recipe.train_split, "val_split": recipe.val_split}
-    configs = {
-        method: dataclasses.replace(recipe.pose, method=method, out=str(runs / method), **common)
-        for method in METHODS
-    }
+    configs = {}
+    for obj_id in recipe.pose_objects:
+        for method in METHODS:
+            name = run_name(method, obj_id)
+            configs[name] = dataclasses.replace(recipe.pose, method=method, obj_ids=(obj_id,),
+                                                out=str(runs / name), **common)  # fmt: skip
     configs["detector"] = dataclasses.replace(recipe.detector, out=str(runs / "detector"),
                                               **common)  # fmt: skip
     return configs
@@ -112,15 +125,16 @@ def train_models(
     data: Path,
     runs: Path,
     recipe: DemoRecipe = DemoRecipe(),
-    names: tuple[str, ...] = (*METHODS, "detector"),
+    names: tuple[str, ...] | None = None,
     progress: Callable[[str, int, int], None] = lambda name, step, total: None,
 ) -> dict[str, Path]:
-    """Trains (or resumes) the recipe's runs ``names`` on ``data``'s training split."""
+    """Trains (or resumes) the recipe's runs ``names`` (default: all of them) on ``data``'s
+    training split."""
     from ncf.training.loop import train
 
     done = {}
     for name, cfg in training_configs(data, runs, recipe).items():
-        if name in names:
+        if names is None or name in names:
             total = cfg.steps
             train(cfg, resume=True, progress=lambda log, n=name, k=total: progress(n, log.step, k))
             done[name] = Path(cfg.out)
@@ -199,7 +213,8 @@ def run_demo(
         for name, images, seed_of in splits:
             say(f"   training data: {name}, {images} images")
             synthesize_split(data, name, images, seed_of, recipe, workers, bar(name, images))
-        say(f"2. training {len(METHODS) + 1} models in {out / 'runs'} (hours on a CPU)")
+        count = len(training_configs(data, out / "runs", recipe))
+        say(f"2. training {count} models in {out / 'runs'} (1–2 h each on one CPU core)")
         train_models(data, out / "runs", recipe)
         runs_dir = out / "runs"
     runs = find_runs(runs_dir)
@@ -240,10 +255,14 @@ def run_demo(
                        detections=source if needs else None)  # fmt: skip
         evaluation = evaluate(data, split, csv, targets)
         write_evaluation(out / "eval" / slug, evaluation)
+        own = _own_evaluation(data, split, csv, sorted(estimators), scored, out / "eval", slug)
         methods[name] = DemoMethod(estimators, evaluation, recipe_of(runs[method]),
-                                   source if needs else None)  # fmt: skip
+                                   source if needs else None, own)  # fmt: skip
         ar = evaluation.scores.get("bop19_average_recall", float("nan"))
         say(f"   {name}: AR {ar:.3f}")
+        if own is not None:
+            per_object = ", ".join(f"{r['obj_id']}: {r['ar']:.3f}" for r in own.per_object)
+            say(f"   {name} per object, every object it has a model for: {per_object}")
     say("4. occlusion analyses and the report")
     evaluations = {name: m.evaluation for name, m in methods.items()}
     diameters = {i: m.diameter for i, m in _dataset(data).models_info("models_eval").items()}
@@ -265,6 +284,21 @@ def _common_objects(runs: dict[str, list[Run]]) -> list[int]:
     return sorted(set.intersection(*covered))
 
 
+def _own_evaluation(data: Path, split: str, csv: Path, objects: list[int], scored: list[int],
+                    folder: Path, slug: str):  # fmt: skip
+    """The evaluation of ``csv`` on the targets of every object the method has a model for,
+    written to ``folder/<slug>-own-objects``, when those are more than the ``scored`` ones
+    (the per-object table shows them); None otherwise."""
+    from ncf.eval.evaluate import evaluate, write_evaluation
+
+    if set(objects) <= set(scored):
+        return None
+    targets = _common_targets(data, split, objects, folder / f"targets_bop19_{split}_{slug}.json")
+    evaluation = evaluate(data, split, csv, targets)
+    write_evaluation(folder / f"{slug}-own-objects", evaluation)
+    return evaluation
+
+
 def _common_targets(data: Path, split: str, objects: list[int], path: Path
                     ) -> Path | None:  # fmt: skip
     """Writes the split's BOP'19 targets of ``objects`` (those every method covers) to ``path`` and
@@ -272,8 +306,14 @@ def _common_targets(data: Path, split: str, objects: list[int], path: Path
     object would otherwise score its targets as misses, and the rows would not compare)."""
     from ncf.bop import load_targets, save_targets
 
-    targets, wanted = load_targets(_dataset(data).targets_path(split)), set(objects)
+    source = _dataset(data).targets_path(split)
+    targets, wanted = load_targets(source), set(objects)
     kept = [t for t in targets if t.obj_id in wanted]
+    if not kept:
+        from ncf.errors import DataError
+
+        raise DataError(source, None, f"no targets of objects {objects} (those the runs have "
+                        "models for) in this split")  # fmt: skip
     if len(kept) == len(targets):
         return None
     save_targets(path, kept)

@@ -64,8 +64,13 @@ def method_table(evaluations: dict) -> str:
     return f"<table><tr><th>Method</th>{head}</tr>{''.join(rows)}</table>"
 
 
-def object_table(evaluations: dict, names: dict[int, str]) -> str:
-    rows = analysis.ar_table(evaluations)
+def object_table(evaluations: dict, names: dict[int, str], per_object: dict | None = None
+                 ) -> str:  # fmt: skip
+    """HTML table: one row per object, a column per method, and a last row of the methods' ARs
+    (from ``evaluations``); the object rows come from ``per_object`` (method → evaluation,
+    default ``evaluations``), which may cover more objects ("–": no model)."""
+    rows = analysis.ar_table(per_object or evaluations)
+    rows[-1] = analysis.ar_table(evaluations)[-1]
     methods = list(evaluations)
     head = "".join(f"<th>{html.escape(m)}</th>" for m in methods)
     body = []
@@ -158,6 +163,14 @@ class DemoMethod:
     trained: dict
     detections: DetectionSource | None = None
     """Where its zoom-mode runs get their boxes (None for full-image runs)."""
+    own_objects: Evaluation | None = None
+    """Its evaluation on the targets of every object it has a model for, where those are more
+    than the scored objects (None: ``evaluation`` covers them all)."""
+
+    @property
+    def per_object(self) -> Evaluation:
+        """The evaluation whose per-object rows the report shows."""
+        return self.own_objects or self.evaluation
 
     def boxes(self, scene_id: int, im_id: int, rgb, K, obj_id: int) -> list:
         if self.detections is None:
@@ -256,7 +269,9 @@ machine.</p>
 <h2>Methods (the layout of the paper's Table 1)</h2>
 {method_table(evaluations)}
 <h2>Per object (AR)</h2>
-{object_table(evaluations, names)}
+<p class="small">Every object a method has a model for ("–": no model); the last row is the
+AR of the table above (the scored objects).</p>
+{object_table(evaluations, names, {n: m.per_object for n, m in methods.items()})}
 <h2>Per visible fraction (AR)</h2>
 {visibility_table(evaluations)}
 <h2>Occlusion</h2>

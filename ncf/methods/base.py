@@ -129,9 +129,26 @@ def coordinate_error(pred_norm: torch.Tensor, coords_mm: torch.Tensor, obj: torc
     return errors.tolist()
 
 
+def native_bf16(device: torch.device) -> bool:
+    """Whether ``device`` computes bf16 matmuls natively: CUDA with bf16 support, a CPU with AMX
+    tiles or AVX-512 BF16 (elsewhere oneDNN emulates bf16, several times slower than fp32)."""
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    return bool(torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported())
+
+
+def resolve_precision(precision: str, device: torch.device) -> str:
+    """``auto`` → bf16 where :func:`native_bf16`, else fp32; fp32 and bf16 as given."""
+    if precision == "auto":
+        return "bf16" if native_bf16(device) else "fp32"
+    return precision
+
+
 def autocast(device: torch.device, precision: str):
-    """bf16 autocast on ``device`` when ``precision`` is bf16 (a no-op context otherwise)."""
-    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
+    """bf16 autocast on ``device`` when ``precision`` resolves to bf16 (a no-op context
+    otherwise)."""
+    enabled = resolve_precision(precision, device) == "bf16"
+    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=enabled)
 
 
 class NetworkEstimator:

@@ -25,7 +25,7 @@ from ncf.datasets.examples import InstanceSet
 from ncf.errors import DataError
 from ncf.geometry.mesh import bounding_sphere, coordinate_normalization
 from ncf.inference.zoom import sphere_box_ratio
-from ncf.methods.base import Method, Targets
+from ncf.methods.base import Method, Targets, resolve_precision
 from ncf.methods.registry import method_of, resolve_device
 from ncf.models.losses import LossTerms
 from ncf.runs import Run, RunObject, read_csv, vertices_digest
@@ -148,6 +148,7 @@ def train(
     world = int(os.environ.get("WORLD_SIZE", "1"))
     rank = int(os.environ.get("RANK", "0"))
     device = resolve_device(cfg.device)
+    cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, device))
     if world > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     model_cfg = preset(cfg.preset)

@@ -211,7 +211,7 @@ def test_help_lists_the_choices_in_words_and_version_prints():
 
     result = runner.invoke(app, ["train", "--help"], env={"COLUMNS": "200"})
     assert result.exit_code == 0
-    for choices in ("ncf|bl-full|bl-visib|detector", "rmsprop|adam|adamw", "fp32|bf16",
+    for choices in ("ncf|bl-full|bl-visib|detector", "rmsprop|adam|adamw", "auto|fp32|bf16",
                     "auto|cpu|cuda", "constant|cosine", "paper|small|tiny"):  # fmt: skip
         assert choices in result.output, choices
     for machine_word in ("<bool>", "<path>", "<int>", "<float>", "<str>", "list["):

@@ -54,21 +54,29 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     runs = tmp_path / "runs"
     common = dict(dataset=str(toy_root), split="test", steps=2, batch_size=2, lr=1e-3,
                   optimizer="adam", zoom_samples=samples)  # fmt: skip
-    for method in ("ncf", "bl-full", "bl-visib"):
-        train(TrainConfig(obj_ids=(1, 2), out=str(runs / method), preset="zoom-tiny",
+    for method, objects in (("ncf", (1, 2)), ("bl-full", (1,)), ("bl-visib", (1,))):
+        train(TrainConfig(obj_ids=objects, out=str(runs / method), preset="zoom-tiny",
                           method=method, **common))  # fmt: skip
     train(TrainConfig(obj_ids=(1, 2), out=str(runs / "detector"), preset="detector-tiny",
                       method="detector", **common))  # fmt: skip
     lines = []
     result = run_demo(tmp_path / "demo", recipe=DemoRecipe(test_images=2), runs_dir=runs,
-                      workers=1, say=lines.append, test_seed=5)  # fmt: skip
+                      workers=1, say=lines.append, test_seed=9)  # fmt: skip
     assert set(result.scores) == {"NCF", "BL-full", "BL-visib", "NCF, GT boxes"}
-    assert (tmp_path / "demo" / "data" / "test5").is_dir()
-    assert (tmp_path / "demo" / "data" / "test5_targets_bop19.json").is_file()
+    assert (tmp_path / "demo" / "data" / "test9").is_dir()
+    assert (tmp_path / "demo" / "data" / "test9_targets_bop19.json").is_file()
     assert not (tmp_path / "demo" / "data" / "test_targets_bop19.json").exists()
     assert (tmp_path / "demo" / "eval" / "ncf-gt-boxes" / "scores_bop19.json").is_file()
     assert any("recall_bbox_obj" in line for line in lines)  # the detector's own scores
-    targets = json.loads((tmp_path / "demo" / "eval" / "targets_bop19_test5.json").read_text())
-    assert {t["obj_id"] for t in targets} <= {1, 2}
+    # the table compares the methods on object 1 (what every method has), the per-object table
+    # shows NCF on object 2 too, and the baselines without a model there as "–"
+    targets = json.loads((tmp_path / "demo" / "eval" / "targets_bop19_test9.json").read_text())
+    assert {t["obj_id"] for t in targets} == {1}
+    own = tmp_path / "demo" / "eval" / "ncf-own-objects" / "per_object.json"
+    assert {int(row["obj_id"]) for row in json.loads(own.read_text())} == {1, 2}
+    assert not (tmp_path / "demo" / "eval" / "bl-full-own-objects").exists()
+    assert any(line.strip().startswith("NCF per object") for line in lines)
     page = result.report.read_text()
     assert "Per visible fraction" in page and "NCF, GT boxes" in page
+    row = page[page.index("<td>2 (box)</td>"):].split("</tr>")[0]
+    assert row.count("<td>–</td>") == 2, row  # BL-full, BL-visib: no model of the box

@@ -128,3 +128,25 @@ def test_a_full_image_preset_trains_one_object(toy_root, tmp_path):
         train(config(toy_root, tmp_path / "two", obj_ids=(1, 2)))
     with pytest.raises(DataError, match="detector preset"):
         train(config(toy_root, tmp_path / "det", method="detector"))
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_auto_precision_is_bf16_only_where_native_and_the_run_records_it(
+    toy_root, tmp_path, monkeypatch, native
+):  # fmt: skip
+    """On a CPU without AMX / AVX-512 BF16, bf16 is emulated (several times slower than fp32):
+    ``auto`` must then train in fp32, and config.json says which precision ran."""
+    import json
+
+    import torch
+
+    from ncf.methods.base import resolve_precision
+
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: native)
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: False)
+    cpu = torch.device("cpu")
+    assert resolve_precision("auto", cpu) == ("bf16" if native else "fp32")
+    assert resolve_precision("fp32", cpu) == "fp32" and resolve_precision("bf16", cpu) == "bf16"
+    train(config(toy_root, tmp_path / "r", steps=1, precision="auto", device="cpu"))
+    recorded = json.loads((tmp_path / "r" / "config.json").read_text())["train"]["precision"]
+    assert recorded == ("bf16" if native else "fp32")
