@@ -29,7 +29,7 @@ for name in "$@"; do
     every=$(( 10000 / batch ))
     .venv/bin/ncf train --dataset "$data" --split "$split" --obj-ids "$objects" \
         --out "outputs/levers/$name" --preset "$preset" --optimizer adam --lr 1e-3 \
-        --precision bf16 --batch-size "$batch" --steps "$steps" --roll-deg 180 \
+        --precision auto --batch-size "$batch" --steps "$steps" --roll-deg 180 \
         --val-split val_zoom --val-every "$every" --val-examples 48 --val-poses 48 \
         --checkpoint-every "$every" --log-every 50 --resume "${extra[@]}"
 done

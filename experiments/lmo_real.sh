@@ -22,7 +22,7 @@ synth() {
 synth train_synth 6000 30
 synth val_synth 100 31
 common=(--dataset "$data" --split train_synth --obj-ids $ids --optimizer adam --lr 1e-3
-        --schedule cosine --precision bf16 --batch-size 16 --val-split val_synth --log-every 50
+        --schedule cosine --precision auto --batch-size 16 --val-split val_synth --log-every 50
         --resume)
 for method in ncf bl-full; do
     .venv/bin/ncf train "${common[@]}" --method $method --preset zoom --out "$out/$method" \
@@ -40,7 +40,7 @@ estimate_and_evaluate() {
     local dataset=$1 split=$2 csv=$3
     shift 3
     .venv/bin/ncf estimate "$@" --dataset "$dataset" --split "$split" --out "$csv" --levels 1 \
-        --precision bf16
+        --precision auto
     .venv/bin/ncf evaluate --dataset "$dataset" --results "$csv" --errors mssd,mspd --out "$out/eval"
 }
 for method in ncf bl-full; do
