@@ -13,7 +13,7 @@ easy=(--objects builtin --obj-ids 1 --width 320 --height 240 --depth-range 300,7
       --elevation-range 0.8,0.8 --workers "${WORKERS:-2}")
 .venv/bin/ncf synth "${easy[@]}" --out "$out/data" --split train --num-images 500 --seed 40
 .venv/bin/ncf synth "${easy[@]}" --out "$out/data" --split test --num-images 50 --seed 41
-OMP_NUM_THREADS=1 .venv/bin/ncf train --dataset "$out/data" --split train --obj-ids 1 \
+OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} .venv/bin/ncf train --dataset "$out/data" --split train --obj-ids 1 \
     --preset zoom --out "$out/run" --optimizer adam --lr 1e-3 --schedule cosine \
     --warmup-steps 200 --precision auto --batch-size 16 --steps 3000 --roll-deg 180 \
     --val-split test --val-every 500 --val-examples 48 --val-poses 48 --resume
