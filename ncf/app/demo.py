@@ -25,11 +25,6 @@ from ncf.synth.writer import SynthJob, synthesize
 WEIGHTS = Path(__file__).resolve().parent.parent / "weights"
 METHODS = ("ncf", "bl-full", "bl-visib")
 OBJECTS = (1, 2, 3, 4)
-POSE_OBJECTS = OBJECTS
-"""The recipe trains one run per pose method and object (``<object>_<method>``, e.g.
-``pebble_ncf``): measured on this CPU, one network for four objects needs about four times the
-views of one object and sees fewer views per second, so per-object runs reach a useful pose
-sooner (docs/training.md). ``ncf/weights`` holds the runs trained so far."""
 METHOD_NAMES = {"ncf": "NCF", "bl-full": "BL-full", "bl-visib": "BL-visib"}
 
 
@@ -69,7 +64,11 @@ class DemoRecipe:
     pose: TrainConfig = POSE_TRAINING
     """The pose methods' training (NCF, BL-full and BL-visib alike: the same budget), one run per
     object of ``pose_objects``."""
-    pose_objects: tuple[int, ...] = POSE_OBJECTS
+    pose_objects: tuple[int, ...] = OBJECTS
+    """One run per pose method and object (``<object>_<method>``, e.g. ``pebble_ncf``): measured
+    on this CPU, one network for four objects needs about four times the views of one object and
+    sees fewer views per second, so per-object runs reach a useful pose sooner
+    (docs/training.md). ``ncf/weights`` holds the runs trained so far."""
     detector: TrainConfig = DETECTOR_TRAINING
     """The detection stage's training."""
 
@@ -225,7 +224,7 @@ def run_demo(
 
         raise DataError(runs_dir or WEIGHTS, None, "no runs found; run `ncf demo --train`")
     scored = _common_objects(runs)
-    targets = _common_targets(data, split, scored, out / "eval" / f"targets_bop19_{split}.json")
+    targets = _targets_of(data, split, scored, out / "eval" / f"targets_bop19_{split}.json")
     if targets is not None:
         say(f"   evaluating on the targets of objects {scored} (those every "
             f"method has a model for): {targets}")  # fmt: skip
@@ -293,17 +292,18 @@ def _own_evaluation(data: Path, split: str, csv: Path, objects: list[int], score
 
     if set(objects) <= set(scored):
         return None
-    targets = _common_targets(data, split, objects, folder / f"targets_bop19_{split}_{slug}.json")
+    targets = _targets_of(data, split, objects, folder / f"targets_bop19_{split}_{slug}.json")
     evaluation = evaluate(data, split, csv, targets)
     write_evaluation(folder / f"{slug}-own-objects", evaluation)
     return evaluation
 
 
-def _common_targets(data: Path, split: str, objects: list[int], path: Path
-                    ) -> Path | None:  # fmt: skip
-    """Writes the split's BOP'19 targets of ``objects`` (those every method covers) to ``path`` and
-    returns it; None when they are all the split's targets (methods that lack a model for an
-    object would otherwise score its targets as misses, and the rows would not compare)."""
+def _targets_of(data: Path, split: str, objects: list[int], path: Path
+                ) -> Path | None:  # fmt: skip
+    """Writes the split's BOP'19 targets of ``objects`` to ``path`` and returns it; None when they
+    are all the split's targets. The method table scores the objects every method covers
+    (methods that lack a model for an object would otherwise score its targets as misses, and
+    the rows would not compare); the per-object table, all the objects a method covers."""
     from ncf.bop import load_targets, save_targets
 
     source = _dataset(data).targets_path(split)
