@@ -1,6 +1,7 @@
 """Training throughput per preset and precision, against the machine's matmul rate in the same run.
 
-For each preset and precision (fp32, bf16 autocast): the median time of a training step (data
+For each preset and precision (fp32; bf16 autocast where the device computes it natively, or as
+asked with --precisions): the median time of a training step (data
 preparation of the batch, forward of all stacks, the loss, backward, Adam) on real examples of a
 BOP split (each method's own dataset: full-image examples, or zoom examples with cached query
 points), the training views per second that gives on this many threads, the FLOPs of the model
@@ -9,7 +10,7 @@ precision, measured here first; and the data preparation's share of the step —
 worker must keep up with.
 
     OMP_NUM_THREADS=1 .venv/bin/python bench/train.py --data outputs/demo_training/data \\
-        [--presets tiny zoom] [--batch 4 16] [--steps 5] [--obj-ids 1]
+        [--presets tiny zoom] [--batch 4 16] [--steps 5] [--obj-ids 1] [--precisions fp32 bf16]
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from _common import matmul_rate
 from torch.utils.flop_counter import FlopCounterMode
 
 from ncf.config import TrainConfig, preset
-from ncf.methods.base import Targets
+from ncf.methods.base import Targets, native_bf16
 from ncf.methods.registry import method_of
 
 
@@ -72,18 +73,29 @@ def main() -> None:
     parser.add_argument("--batch", nargs="+", type=int, default=[4, 16])
     parser.add_argument("--steps", type=int, default=5, help="timed steps per configuration")
     parser.add_argument("--device", default="cpu")
+    parser.add_argument(
+        "--precisions",
+        nargs="+",
+        choices=("fp32", "bf16"),
+        help="default: fp32, and bf16 where the device computes it natively "
+        "(emulated bf16 is 8-12x slower: minutes per configuration)",
+    )
     args = parser.parse_args()
+    precisions = args.precisions or (
+        ["fp32", "bf16"] if native_bf16(torch.device(args.device)) else ["fp32"]
+    )
     obj_ids = tuple(int(v) for v in args.obj_ids.split(","))
     ceilings = {p: matmul_rate(torch.float32 if p == "fp32" else torch.bfloat16, args.device)
-                for p in ("fp32", "bf16")}  # fmt: skip
+                for p in precisions}  # fmt: skip
+    rates = ", ".join(f"{p} {ceilings[p]:.0f} GFLOP/s" for p in precisions)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {args.device}; "
-          f"2048² matmul: fp32 {ceilings['fp32']:.0f} GFLOP/s, bf16 {ceilings['bf16']:.0f} "
-          f"GFLOP/s; {args.data} {args.split}, objects {args.obj_ids}")  # fmt: skip
+          f"2048² matmul: {rates}; {args.data} {args.split}, objects {args.obj_ids}",
+          flush=True)  # fmt: skip
     head = ("preset", "prec", "batch", "data s", "step s", "views/s", "GFLOP/step", "of matmul",
             "data share")  # fmt: skip
-    print(" ".join(f"{h:>10}" for h in head))
+    print(" ".join(f"{h:>10}" for h in head), flush=True)
     for name in args.presets:
-        for precision in ("fp32", "bf16"):
+        for precision in precisions:
             for batch in args.batch:
                 r = measure(name, precision, batch, args.data, args.split, obj_ids, args.steps,
                             args.device)  # fmt: skip

@@ -231,6 +231,17 @@ class Run:
         """Appends a row to RUN/NAME (log.csv, val.csv), the header first in a new file."""
         append_csv(self.path / name, row)
 
+    def drop_rows_after(self, name: str, step: int) -> None:
+        """Removes the rows of RUN/NAME past ``step`` (atomically): a run killed after its last
+        checkpoint logged steps that its resumption trains again."""
+        path = self.path / name
+        if not path.is_file():
+            return
+        lines = path.read_text(encoding="utf-8").splitlines()
+        kept = lines[:1] + [line for line in lines[1:] if float(line.split(",")[0]) <= step]
+        if len(kept) < len(lines):
+            write_text(path, "\n".join(kept) + "\n")
+
 
 def is_run_folder(path: str | Path) -> bool:
     """Whether ``path`` holds a run's config and weights."""

@@ -9,6 +9,7 @@ pictures and the demo use only this contract; ``ncf.methods.registry.METHODS`` n
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Protocol
 
 import numpy as np
@@ -20,7 +21,7 @@ from ncf.datasets.examples import InstanceSet
 from ncf.geometry.mesh import coordinate_normalization
 from ncf.geometry.symmetry import symmetry_transforms
 from ncf.inference.estimate import EstimateRequest, PoseEstimate, PoseEstimator, no_pose
-from ncf.models.losses import LossTerms, SymmetricTargets
+from ncf.models.losses import LossTerms, SymmetricTargets, SymmetryGroup
 from ncf.runs import Run
 
 ErrorsOf = dict[str, list[float]]
@@ -94,25 +95,33 @@ class Targets:
         syms = [symmetry_transforms(o.info) for o in dataset.objects]
         return cls(np.stack([c for c, _ in norms]), np.stack([h for _, h in norms]), syms, device)
 
-    def symmetric_mm(self, coords_mm: torch.Tensor, obj: torch.Tensor) -> SymmetricTargets:
-        """GT coordinates (mm) under every symmetry, ȳ^S = R_Sᵀ(ȳ − t_S), grouped by object."""
+    def groups(self, coords_mm: torch.Tensor, obj: torch.Tensor, normalised: bool = True,
+               ) -> SymmetricTargets:  # fmt: skip
+        """GT coordinates coords_mm (B, N, 3) of objects obj (B,) under every symmetry,
+        ȳ^S = R_Sᵀ(ȳ − t_S), grouped by object: normalised ((ȳ^S − centre) / half, folded into
+        each group's affine maps) or in mm."""
         groups = []
         for k in torch.unique(obj).tolist():
             index = torch.nonzero(obj == k).flatten()
-            shifted = coords_mm[index][:, None] - self.t[k][None, :, None, :]
-            groups.append((index, shifted @ self.R[k][None]))  # (Rᵀ(ȳ − t))ᵀ as rows
+            group = SymmetryGroup.of_transforms(index, coords_mm[index], self.R[k], self.t[k])
+            if normalised:
+                A, b = group.A / self.half[k], (group.b - self.centre[k]) / self.half[k]
+                group = SymmetryGroup(index, group.coords, A, b)
+            groups.append(group)
         return SymmetricTargets(groups, len(obj))
 
     def __call__(self, coords_mm: torch.Tensor, obj: torch.Tensor) -> SymmetricTargets:
         """Normalised targets of coords_mm (B, N, 3) for objects obj (B,), grouped."""
-        sym = self.symmetric_mm(coords_mm, obj)
-        return SymmetricTargets(
-            [(i, (s - self.centre[obj[i]][:, None, None]) / self.half[obj[i]][:, None, None])
-             for i, s in sym.groups], sym.size)  # fmt: skip
+        return self.groups(coords_mm, obj)
 
     def to_mm(self, coords: torch.Tensor, obj: torch.Tensor) -> torch.Tensor:
         """(B, N, 3) normalised predictions → mm."""
         return coords * self.half[obj][:, None] + self.centre[obj][:, None]
+
+
+def _mean_distance(pred: torch.Tensor, w: torch.Tensor, sym: torch.Tensor) -> torch.Tensor:
+    """(b, s): Σ_i w_i ‖pred_i − sym_i‖ of pred (b, N, 3) against sym (b, s, N, 3)."""
+    return torch.einsum("bsn,bn->bs", (pred[:, None] - sym).norm(dim=-1), w)
 
 
 def coordinate_error(pred_norm: torch.Tensor, coords_mm: torch.Tensor, obj: torch.Tensor,
@@ -121,11 +130,11 @@ def coordinate_error(pred_norm: torch.Tensor, coords_mm: torch.Tensor, obj: torc
     symmetry S."""
     pred_mm = targets.to_mm(pred_norm.float(), obj)
     errors = torch.zeros(len(obj))
-    for index, sym in targets.symmetric_mm(coords_mm, obj).groups:
-        dist = (pred_mm[index][:, None] - sym).norm(dim=-1)  # (b, S, N)
-        w = weight[index].float()
-        per_sym = (dist * w[:, None]).sum(-1) / w.sum(-1).clamp_min(1)[:, None]
-        errors[index.cpu()] = per_sym.min(dim=1).values.cpu()
+    for group in targets.groups(coords_mm, obj, normalised=False).groups:
+        pred, w = pred_mm[group.index], weight[group.index].float()
+        w = w / w.sum(-1, keepdim=True).clamp_min(1)
+        chosen = group.chosen(group.best(partial(_mean_distance, pred, w)))
+        errors[group.index.cpu()] = ((pred - chosen).norm(dim=-1) * w).sum(-1).cpu()
     return errors.tolist()
 
 

@@ -74,8 +74,7 @@ def baseline_loss(
         outputs: per stack, predictions at (B, N) pixels.
         mask: (B, N) 1 where the object is at the pixel (full or visible mask), else 0.
         coords_sym: normalised GT coordinates of the surface seen at each pixel under each
-            symmetry ((B, S, N, 3) or :class:`ncf.models.losses.SymmetricTargets`; anything where
-            mask is 0).
+            symmetry (anything where mask is 0).
     """
     weight = mask.float()
     coords_total = class_total = 0.0

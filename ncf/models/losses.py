@@ -13,6 +13,7 @@ equal.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import torch
 import torch.nn.functional as F
@@ -30,21 +31,67 @@ class LossTerms:
     sdf: torch.Tensor
 
 
-def symmetric_targets(
-    coords: torch.Tensor, R_sym: torch.Tensor, t_sym: torch.Tensor
-) -> torch.Tensor:
-    """GT coordinates under every symmetry: ȳ^S = R_Sᵀ(ȳ − t_S), as the pose (R̄R_S, R̄t_S + t̄)
-    maps ȳ^S to the same camera point as (R̄, t̄) maps ȳ.
+SYMMETRY_CHUNK_ELEMENTS = 1 << 18
+"""Targets materialised at once in the symmetry search, (b, s, N) points: a chunk of symmetries
+small enough to stay in cache (all 315 of a continuous axis at once took 2–3× the time on a CPU;
+16 symmetries per chunk for a batch of 16 × 1024 query points)."""
 
-    Args:
-        coords: (B, N, 3) GT object coordinates ȳ (any consistent unit).
-        R_sym, t_sym: (S, 3, 3) and (S, 3) symmetry transforms in that unit.
 
-    Returns:
-        (B, S, N, 3).
+@dataclass
+class SymmetryGroup:
+    """Examples that share one symmetry set: GT coordinates and the affine map of each symmetry,
+    the target under symmetry s being ``coords @ A[s] + b[s]`` (row vectors; a normalisation of
+    the coordinates can be folded into A and b). Targets are made for a chunk of symmetries at a
+    time, never for all S at once.
+
+    Attributes:
+        index: (b,) the examples' positions in the batch.
+        coords: (b, N, 3) GT coordinates ȳ.
+        A, b: (S, 3, 3) and (S, 3).
     """
-    shifted = coords[:, None] - t_sym[None, :, None, :]
-    return shifted @ R_sym[None]  # row vectors: (ȳ − t)ᵀ R = (Rᵀ(ȳ − t))ᵀ
+
+    index: torch.Tensor
+    coords: torch.Tensor
+    A: torch.Tensor
+    b: torch.Tensor
+
+    @classmethod
+    def of_transforms(cls, index: torch.Tensor, coords: torch.Tensor, R_sym: torch.Tensor,
+                      t_sym: torch.Tensor) -> SymmetryGroup:  # fmt: skip
+        """The group of symmetry transforms (R_S, t_S) (S, 3, 3), (S, 3): ȳ^S = R_Sᵀ(ȳ − t_S),
+        as the pose (R̄R_S, R̄t_S + t̄) maps ȳ^S to the same camera point as (R̄, t̄) maps ȳ; as
+        rows, A = R_S and b = −t_Sᵀ R_S."""
+        return cls(index, coords, R_sym, -(t_sym[:, None] @ R_sym)[:, 0])
+
+    @property
+    def num_symmetries(self) -> int:
+        return len(self.A)
+
+    def targets(self, start: int = 0, stop: int | None = None) -> torch.Tensor:
+        """(b, s, N, 3): the targets under symmetries start..stop (a view of a (b, N, s, 3)
+        tensor: one GEMM over all points, several times faster than a batch of 3×3 products)."""
+        A, b = self.A[start:stop], self.b[start:stop]
+        s = len(A)
+        flat = torch.addmm(b.reshape(1, 3 * s), self.coords.reshape(-1, 3),
+                           A.permute(1, 0, 2).reshape(3, 3 * s))  # fmt: skip
+        return flat.view(*self.coords.shape[:2], s, 3).transpose(1, 2)
+
+    def chosen(self, best: torch.Tensor) -> torch.Tensor:
+        """(b, N, 3): each example's target under its symmetry ``best`` (b,)."""
+        return torch.baddbmm(self.b[best][:, None], self.coords, self.A[best])
+
+    def chunks(self):
+        """(start, stop) ranges of symmetries of about SYMMETRY_CHUNK_ELEMENTS points each."""
+        per_symmetry = max(1, self.coords.shape[0] * self.coords.shape[1])
+        step = max(1, SYMMETRY_CHUNK_ELEMENTS // per_symmetry)
+        return [(k, min(k + step, self.num_symmetries))
+                for k in range(0, self.num_symmetries, step)]  # fmt: skip
+
+    def best(self, cost) -> torch.Tensor:
+        """(b,) per example the symmetry of least ``cost(targets (b, s, N, 3)) → (b, s)``,
+        searched chunk by chunk (first of equals)."""
+        costs = [cost(self.targets(start, stop)) for start, stop in self.chunks()]
+        return torch.cat(costs, dim=1).argmin(dim=1)
 
 
 @dataclass
@@ -52,48 +99,51 @@ class SymmetricTargets:
     """GT coordinates under every symmetry for a batch whose examples may have different
     symmetry sets (several objects): groups of examples with one set each, so that an object
     with 315 symmetry transforms (a continuous axis) does not make every other example pay for
-    315. ``groups``: (example indices (b,), targets (b, S, N, 3)); ``size``: B."""
+    315. ``groups``: :class:`SymmetryGroup` each; ``size``: B."""
 
-    groups: list[tuple[torch.Tensor, torch.Tensor]]
+    groups: list[SymmetryGroup]
     size: int
 
     @classmethod
-    def of(cls, targets: SymmetricTargets | torch.Tensor) -> SymmetricTargets:
-        """Itself, or one group of all examples for a (B, S, N, 3) tensor."""
-        if isinstance(targets, SymmetricTargets):
-            return targets
-        index = torch.arange(len(targets), device=targets.device)
-        return cls([(index, targets)], len(targets))
+    def of_transforms(cls, coords: torch.Tensor, R_sym: torch.Tensor, t_sym: torch.Tensor,
+                      ) -> SymmetricTargets:  # fmt: skip
+        """One group of all B examples of coords (B, N, 3) with one symmetry set (S, 3, 3),
+        (S, 3) (see :meth:`SymmetryGroup.of_transforms`)."""
+        index = torch.arange(len(coords), device=coords.device)
+        return cls([SymmetryGroup.of_transforms(index, coords, R_sym, t_sym)], len(coords))
+
+
+def _weighted_huber(pred: torch.Tensor, w_mean: torch.Tensor, delta: float, sym: torch.Tensor
+                    ) -> torch.Tensor:  # fmt: skip
+    """(b, s): Σ_i w_mean_i · Huber(pred_i, sym_i) of pred (b, N, 3) against sym (b, s, N, 3)."""
+    per_point = F.huber_loss(pred[:, None].expand_as(sym), sym, reduction="none", delta=delta)
+    return torch.einsum("bsn,bn->bs", per_point.sum(-1), w_mean)
 
 
 def symmetric_huber(
     coords: torch.Tensor,
-    coords_sym: SymmetricTargets | torch.Tensor,
+    targets: SymmetricTargets,
     weight: torch.Tensor,
     delta: float,
 ) -> torch.Tensor:
     """min over symmetries S of (1/N) Σ weight_i · Huber(y_i, ȳ_i^S), averaged over the batch.
 
     Args:
-        coords: (B, N, 3) predicted coordinates; coords_sym: targets per symmetry ((B, S, N, 3)
-            or :class:`SymmetricTargets`); weight: (B, N) which points count (near-surface
-            points, or mask pixels).
+        coords: (B, N, 3) predicted coordinates; targets: the GT under every symmetry; weight:
+            (B, N) which points count (near-surface points, or mask pixels).
     """
-    targets = SymmetricTargets.of(coords_sym)
     total = coords.new_zeros(())
-    for index, sym in targets.groups:
-        pred, w = coords[index], weight[index]
+    for group in targets.groups:
+        pred, w = coords[group.index], weight[group.index]
         # The min's value and gradient are those of its argmin: find it without a graph over
         # all S (an object with a continuous axis has 315), then differentiate that one only.
-        if sym.shape[1] > 1:
+        if group.num_symmetries > 1:
             with torch.no_grad():
-                per_point = F.huber_loss(pred[:, None].expand_as(sym), sym, reduction="none",
-                                         delta=delta).sum(-1)  # fmt: skip
-                best = (per_point * w[:, None]).mean(-1).argmin(dim=1)  # (b,)
-            chosen = sym[torch.arange(len(index), device=sym.device), best]
+                cost = partial(_weighted_huber, pred.detach(), w / w.shape[-1], delta)
+                best = group.best(cost)
         else:
-            chosen = sym[:, 0]
-        per_point = F.huber_loss(pred, chosen, reduction="none", delta=delta).sum(-1)
+            best = torch.zeros(len(group.index), dtype=torch.long, device=coords.device)
+        per_point = F.huber_loss(pred, group.chosen(best), reduction="none", delta=delta).sum(-1)
         total = total + (per_point * w).mean(-1).sum()
     return total / targets.size
 
@@ -112,7 +162,7 @@ def clamped_l1(pred: torch.Tensor, target: torch.Tensor, clamp: float) -> torch.
 def ncf_loss(
     outputs: list[FieldOutput],
     sdf_gt: torch.Tensor,
-    coords_sym: torch.Tensor,
+    coords_sym: SymmetricTargets,
     cfg: LossConfig,
 ) -> LossTerms:
     """The loss of one batch, summed over the per-stack outputs.
@@ -120,9 +170,7 @@ def ncf_loss(
     Args:
         outputs: per stack, predictions for (B, N) query points.
         sdf_gt: (B, N) GT signed distance in mm.
-        coords_sym: normalised GT coordinates under each symmetry ((B, S, N, 3) from
-            :func:`symmetric_targets`, S = 1 for an object without symmetries, or
-            :class:`SymmetricTargets`).
+        coords_sym: normalised GT coordinates under each symmetry.
     """
     near = (sdf_gt.abs() < cfg.sdf_clamp).to(sdf_gt.dtype)  # (B, N)
     clamp = cfg.sdf_clamp / cfg.sdf_scale

@@ -173,6 +173,8 @@ def train(
     targets = Targets.of(dataset, device)
     if rank == 0:
         run = Run.create(run.path, run.method, run.model, run.train, run.objects, infos, files)
+        for name in ("log.csv", "val.csv"):
+            run.drop_rows_after(name, start)
     validation = None
     if cfg.val_split is not None:
         validation = method.dataset(
@@ -215,4 +217,3 @@ def train(
     if world > 1:
         dist.barrier()
     return logs
-

@@ -9,7 +9,7 @@ from ncf.geometry.camera import project
 from ncf.methods.baseline import BaselineEstimator
 from ncf.methods.registry import load_estimator
 from ncf.models.baseline import Baseline, baseline_loss
-from ncf.models.losses import symmetric_targets
+from ncf.models.losses import SymmetricTargets
 
 SAMPLES = SampleConfig(mask_pixels=200, other_pixels=200)
 
@@ -60,14 +60,15 @@ def test_baseline_overfits_one_batch(toy_root):
     batch = collate_pixels([data[0], data[1]])
     model = Baseline(cfg)
     half = torch.tensor([30.0, 20.0, 15.0])
-    targets = symmetric_targets(batch.coords_mm / half, torch.eye(3)[None], torch.zeros(1, 3))
+    gt = batch.coords_mm / half
+    targets = SymmetricTargets.of_transforms(gt, torch.eye(3)[None], torch.zeros(1, 3))
     optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
 
     def errors():
         with torch.no_grad():
             out = model(batch.image, batch.uv)[-1]
         inside = batch.mask > 0
-        coord = ((out.coords - targets[:, 0]).norm(dim=-1)[inside]).mean().item()
+        coord = ((out.coords - gt).norm(dim=-1)[inside]).mean().item()
         wrong = ((out.probability() > 0.5) != inside).float().mean().item()
         return coord, wrong
 

@@ -1,12 +1,14 @@
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
+import ncf.models.losses as losses
 from ncf.config import LossConfig, preset
 from ncf.geometry import symmetry_transforms
 from ncf.models.field import NCF, FieldOutput, normalized_depth, project_reference, sample_features
 from ncf.models.hourglass import StackedHourglass
-from ncf.models.losses import clamped_l1, ncf_loss, symmetric_targets
+from ncf.models.losses import SymmetricTargets, clamped_l1, ncf_loss, symmetric_huber
 
 
 def inputs(cfg, batch=2, n=300, seed=0):
@@ -86,7 +88,9 @@ def test_loss_equals_a_hand_computed_value():
     )
     sdf_gt = torch.tensor([[2.0, 40.0]])  # only point 0 is near the surface (|2| < 5)
     eye = torch.eye(3)[None]
-    terms = ncf_loss([pred], sdf_gt, symmetric_targets(coords_gt, eye, torch.zeros(1, 3)), cfg)
+    terms = ncf_loss(
+        [pred], sdf_gt, SymmetricTargets.of_transforms(coords_gt, eye, torch.zeros(1, 3)), cfg
+    )
     huber = 0.5 * 0.05**2  # |0.05| < δ_H = 0.1: quadratic
     assert terms.coords.item() == pytest.approx(huber / 2)  # (1/N) Σ over N = 2 points
     # SDF: point 0 |1/50 − 2/50|; point 1 both clamped to 5/50 → 0.
@@ -119,12 +123,16 @@ def test_the_min_over_symmetries_forgives_a_symmetric_answer():
     )
     gen = torch.Generator().manual_seed(0)
     coords_gt = torch.rand(1, 50, 3, generator=gen) - 0.5
-    targets = symmetric_targets(coords_gt, R_s, t_s)
-    torch.testing.assert_close(targets[:, 1], coords_gt * torch.tensor([1.0, -1.0, -1.0]))
+    targets = SymmetricTargets.of_transforms(coords_gt, R_s, t_s)
+    torch.testing.assert_close(
+        targets.groups[0].targets()[:, 1], coords_gt * torch.tensor([1.0, -1.0, -1.0])
+    )
     near = torch.zeros(1, 50)
-    flipped = FieldOutput(near, targets[:, 1].clone(), torch.ones(1, 50, dtype=torch.bool))
+    flipped = FieldOutput(
+        near, targets.groups[0].targets()[:, 1].clone(), torch.ones(1, 50, dtype=torch.bool)
+    )
     assert ncf_loss([flipped], near, targets, cfg).coords.item() == pytest.approx(0.0, abs=1e-7)
-    no_sym = symmetric_targets(coords_gt, torch.eye(3)[None], torch.zeros(1, 3))
+    no_sym = SymmetricTargets.of_transforms(coords_gt, torch.eye(3)[None], torch.zeros(1, 3))
     assert ncf_loss([flipped], near, no_sym, cfg).coords.item() > 0.01
 
 
@@ -135,7 +143,7 @@ def test_tiny_preset_overfits_one_batch():
     image, pts = inputs(cfg, batch=2, n=400)
     coords_gt = torch.tanh((pts - torch.tensor([0.0, 0.0, 600.0])) / 40.0)  # a smooth field
     sdf_gt = torch.zeros(2, 400)  # everything near the surface
-    targets = symmetric_targets(coords_gt, torch.eye(3)[None], torch.zeros(1, 3))
+    targets = SymmetricTargets.of_transforms(coords_gt, torch.eye(3)[None], torch.zeros(1, 3))
     optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
 
     def coordinate_error():
@@ -148,3 +156,36 @@ def test_tiny_preset_overfits_one_batch():
         ncf_loss(model(image, pts), sdf_gt, targets, cfg.loss).total.backward()
         optimizer.step()
     assert coordinate_error() < start / 10
+
+
+def can_symmetries() -> tuple[torch.Tensor, torch.Tensor]:
+    """A flip about x and a continuous axis off the origin: 2 × 315 transforms."""
+    flip = np.diag([1.0, -1.0, -1.0, 1.0]).reshape(16).tolist()
+    axis = {"axis": [0.0, 0.0, 1.0], "offset": [3.0, -2.0, 0.0]}
+    info = {"symmetries_discrete": [flip], "symmetries_continuous": [axis]}
+    return tuple(torch.as_tensor(a, dtype=torch.float32) for a in symmetry_transforms(info))
+
+
+@pytest.mark.parametrize("chunk", [1 << 20, 37 * 40])  # all at once; 37 symmetries per chunk
+def test_the_chunked_symmetry_search_is_the_min_over_every_symmetry(monkeypatch, chunk):
+    monkeypatch.setattr(losses, "SYMMETRY_CHUNK_ELEMENTS", chunk)
+    R, t = can_symmetries()
+    gen = torch.Generator().manual_seed(0)
+    coords_gt = torch.rand(3, 40, 3, generator=gen) * 2 - 1
+    explicit = (coords_gt[:, None] - t[None, :, None]) @ R[None]  # (B, S, N, 3): Rᵀ(ȳ − t) rows
+    weight = (torch.rand(3, 40, generator=gen) < 0.6).float()
+    pred = torch.rand(3, 40, 3, generator=gen) * 2 - 1
+    pred[0] = explicit[0, 417] + 0.01 * torch.randn(40, 3, generator=gen)  # near symmetry 417
+    pred.requires_grad_(True)
+    loss = symmetric_huber(pred, SymmetricTargets.of_transforms(coords_gt, R, t), weight, 0.1)
+    loss.backward()
+    ours = pred.grad.clone()
+    pred.grad = None
+    per_sym = F.huber_loss(pred[:, None].expand_as(explicit), explicit, reduction="none",
+                           delta=0.1).sum(-1)  # fmt: skip
+    per_sym = (per_sym * weight[:, None]).mean(-1)  # (B, S)
+    assert per_sym[0].argmin().item() == 417
+    brute = per_sym.min(dim=1).values.mean()
+    brute.backward()
+    assert loss.item() == pytest.approx(brute.item(), rel=1e-6)
+    torch.testing.assert_close(ours, pred.grad)

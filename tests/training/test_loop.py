@@ -35,6 +35,25 @@ def test_resume_gives_the_same_losses_as_an_uninterrupted_run(toy_root, tmp_path
     assert (tmp_path / "b" / "config.json").is_file()
 
 
+def append_lost_rows(path, steps):
+    """Rows a run logged after its last checkpoint before it was killed (every value 999)."""
+    header = open(path).readline().strip().split(",")
+    with open(path, "a") as f:
+        f.writelines(",".join([str(s)] + ["999"] * (len(header) - 1)) + "\n" for s in steps)
+
+
+def test_resume_after_a_kill_logs_each_step_once(toy_root, tmp_path):
+    validated = dict(val_split="test", val_every=1, val_examples=1)
+    train(config(toy_root, tmp_path, steps=3, **validated))
+    for name in ("log.csv", "val.csv"):  # killed at step 5, after the checkpoint of step 3
+        append_lost_rows(tmp_path / name, (4, 5))
+    train(config(toy_root, tmp_path, **validated), resume=True)
+    for name in ("log.csv", "val.csv"):
+        rows = list(csv.DictReader(open(tmp_path / name)))
+        assert [int(r["step"]) for r in rows] == [1, 2, 3, 4, 5, 6], name
+        assert all(float(r["seconds"]) < 999 for r in rows), name
+
+
 def test_training_reduces_the_loss_and_validates(toy_root, tmp_path):
     run = config(toy_root, tmp_path / "c", steps=40, checkpoint_every=40, augment=False,
                  val_split="test", val_every=20, val_examples=3)  # fmt: skip
