@@ -12,6 +12,7 @@ equal.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
@@ -80,14 +81,14 @@ class SymmetryGroup:
         """(b, N, 3): each example's target under its symmetry ``best`` (b,)."""
         return torch.baddbmm(self.b[best][:, None], self.coords, self.A[best])
 
-    def chunks(self):
+    def chunks(self) -> list[tuple[int, int]]:
         """(start, stop) ranges of symmetries of about SYMMETRY_CHUNK_ELEMENTS points each."""
         per_symmetry = max(1, self.coords.shape[0] * self.coords.shape[1])
         step = max(1, SYMMETRY_CHUNK_ELEMENTS // per_symmetry)
         return [(k, min(k + step, self.num_symmetries))
                 for k in range(0, self.num_symmetries, step)]  # fmt: skip
 
-    def best(self, cost) -> torch.Tensor:
+    def best(self, cost: Callable[[torch.Tensor], torch.Tensor]) -> torch.Tensor:
         """(b,) per example the symmetry of least ``cost(targets (b, s, N, 3)) → (b, s)``,
         searched chunk by chunk (first of equals)."""
         costs = [cost(self.targets(start, stop)) for start, stop in self.chunks()]
