@@ -141,6 +141,12 @@ class ZoomSampleConfig:
     ball_radius: float = 3.0
     """Candidates uniform in a ball of this many object radii around the centre: it covers
     the query box of every jittered zoom."""
+    along_rays: int = 0
+    """Candidates on camera rays through the object's surface, uniform within ± ball_radius
+    radii of the surface point along the ray: the empty space in front of and behind the
+    object that the test-time query points fill. A thin object (the ruler) covers little of
+    its bounding ball, so the other candidates rarely fall there and its field marks that
+    space as surface (docs/training.md, "The ruler's depth")."""
     inside: int = 2_000
     outside: int = 2_000
     """Cached per instance: this many candidates inside and outside the model."""

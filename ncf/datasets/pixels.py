@@ -24,7 +24,7 @@ from ncf.errors import DataError
 from ncf.geometry.camera import pixel_centers, reference_homography, unproject
 from ncf.geometry.reference import reference_K
 from ncf.models.hourglass import image_tensor
-from ncf.render.raycast import raycast
+from ncf.render.raycast import ObjectRaycaster
 
 MaskKind = Literal["full", "visib"]
 
@@ -82,6 +82,7 @@ class PixelExamples(ReferenceViews):
             raise ValueError(f"mask must be full or visib, got {mask!r}")
         super().__init__(*args, **kwargs)
         self.mask = mask
+        self.caster = ObjectRaycaster(self.obj.mesh)
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict:
         view = self.view(key)
@@ -92,8 +93,7 @@ class PixelExamples(ReferenceViews):
         mask = read_instance_mask(example, self.mask).astype(np.uint8)
         mask_ref = cv2.warpPerspective(mask, H, (cam.width, cam.height),
                                        flags=cv2.INTER_NEAREST) > 0  # fmt: skip
-        hits = raycast([self.obj.mesh], [(gt.cam_R_obj, gt.cam_t_obj)], K_ref, cam.width,
-                       cam.height)  # fmt: skip
+        hits = self.caster.cast(gt.cam_R_obj, gt.cam_t_obj, K_ref, cam.width, cam.height)
         mask_ref &= hits.depth > 0  # no coordinates where the object's own surface is missed
         uv, inside = sample_pixels(mask_ref, self.sample_cfg.mask_pixels,
                                    self.sample_cfg.other_pixels, rng)  # fmt: skip

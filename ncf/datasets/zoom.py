@@ -29,7 +29,7 @@ from ncf.geometry.camera import unproject
 from ncf.geometry.mesh import bounding_sphere
 from ncf.geometry.zoom import Zoom, zoom_on_point
 from ncf.models.hourglass import image_tensor
-from ncf.render.raycast import raycast
+from ncf.render.raycast import ObjectRaycaster
 
 
 @dataclass(frozen=True)
@@ -57,8 +57,8 @@ class CachedSamples:
 def cache_samples(obj: TrainingObject, gt: GroundTruth, cfg: ZoomSampleConfig,
                   rng: np.random.Generator) -> CachedSamples:  # fmt: skip
     """Query points around one posed instance — near the surface, in the bounding sphere, in a
-    larger ball — balanced between inside and outside, with their targets (as the paper's
-    training samples, in an object-sized region)."""
+    larger ball, on the camera rays through the surface — balanced between inside and outside,
+    with their targets (as the paper's training samples, in an object-sized region)."""
     posed = PosedModel(obj.mesh, gt.cam_R_obj, gt.cam_t_obj)
     centre_obj, radius = bounding_sphere(obj.mesh.vertices)
     centre = gt.cam_R_obj @ centre_obj + gt.cam_t_obj
@@ -70,9 +70,10 @@ def cache_samples(obj: TrainingObject, gt: GroundTruth, cfg: ZoomSampleConfig,
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         return centre + d * r * rng.random((n, 1)) ** (1 / 3)
 
-    candidates = np.concatenate(
-        [near, ball(cfg.in_sphere, radius), ball(cfg.in_ball, cfg.ball_radius * radius)]
-    )
+    candidates = np.concatenate([
+        near, ball(cfg.in_sphere, radius), ball(cfg.in_ball, cfg.ball_radius * radius),
+        along_rays(posed, cfg.along_rays, cfg.ball_radius * radius, rng),
+    ])  # fmt: skip
     inside = posed.inside(candidates)
     inside_idx, outside_idx = np.flatnonzero(inside), np.flatnonzero(~inside)
     keep = np.concatenate([
@@ -85,6 +86,17 @@ def cache_samples(obj: TrainingObject, gt: GroundTruth, cfg: ZoomSampleConfig,
     coords = (pts - gt.cam_t_obj) @ gt.cam_R_obj
     sdf = np.where(np.isfinite(sdf), sdf, 1e4)  # a ray that misses the model: far outside
     return CachedSamples(pts.astype(np.float32), coords.astype(np.float32), sdf.astype(np.float32))
+
+
+def along_rays(posed: PosedModel, n: int, reach: float, rng: np.random.Generator) -> np.ndarray:
+    """(n, 3) points on the camera rays through n surface points of the posed model, each moved
+    along its ray by a uniform offset within ± ``reach`` mm (kept in front of the camera)."""
+    if n == 0:
+        return np.zeros((0, 3))
+    hits = surface_points(posed.vertices, posed.mesh.faces, n, rng)
+    distance = np.linalg.norm(hits, axis=1, keepdims=True)
+    moved = distance + rng.uniform(-reach, reach, (n, 1))
+    return hits / distance * np.maximum(moved, 1e-3 * distance)
 
 
 def zoom_inputs(zoom: Zoom, pts_zoom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -219,6 +231,14 @@ class ZoomPixelExamples(ZoomViews):
     def __init__(self, *args, mask: MaskKind = "full", **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.mask = mask
+        self._casters: dict[int, ObjectRaycaster] = {}
+
+    def caster(self, index: int) -> ObjectRaycaster:
+        """The ray caster of example ``index``'s object (built at its first use)."""
+        obj_id = self.examples[index].gt.obj_id
+        if obj_id not in self._casters:
+            self._casters[obj_id] = ObjectRaycaster(self.object_of(index).mesh)
+        return self._casters[obj_id]
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict:
         index, rng, zoom, rgb = self.zoomed(key)
@@ -228,7 +248,7 @@ class ZoomPixelExamples(ZoomViews):
         mask_zoom = cv2.warpPerspective(mask, zoom.homography(example.K), (size, size),
                                         flags=cv2.INTER_NEAREST) > 0  # fmt: skip
         R, t = zoom.pose_to_zoom(example.gt.cam_R_obj, example.gt.cam_t_obj)
-        hits = raycast([self.object_of(index).mesh], [(R, t)], zoom.K, size, size)
+        hits = self.caster(index).cast(R, t, zoom.K, size, size)
         mask_zoom &= hits.depth > 0
         uv, inside = sample_pixels(mask_zoom, self.samples.mask_pixels,
                                    self.samples.other_pixels, rng)  # fmt: skip

@@ -19,7 +19,8 @@ from ncf.geometry.mesh import Mesh
 from ncf.render.scene import Light, Raycast, Render, SceneObject
 from ncf.render.shading import shade
 
-__all__ = ["Light", "Raycast", "Render", "SceneObject", "camera_rays", "raycast", "render"]
+__all__ = ["Light", "ObjectRaycaster", "Raycast", "Render", "SceneObject", "camera_rays", "raycast",
+           "render"]  # fmt: skip
 
 
 def camera_rays(
@@ -80,6 +81,29 @@ def raycast(
     """
     objects = [SceneObject(m, R, t) for m, (R, t) in zip(meshes, poses, strict=True)]
     return _cast(build_scene(objects), camera_rays(K, width, height, window))
+
+
+class ObjectRaycaster:
+    """One mesh's scene, built once in the object frame and cast from any pose: the rays turn
+    into the object frame instead of the mesh into the camera's. Building an Embree scene of a
+    12k-triangle model costs ~25× casting 64 × 64 rays into it, so a training step that ray casts
+    each example's object (the zoomed baselines) builds nothing."""
+
+    def __init__(self, mesh: Mesh) -> None:
+        self.scene = build_scene([SceneObject(mesh, np.eye(3), np.zeros(3))])
+
+    def cast(self, cam_R_obj: np.ndarray, cam_t_obj: np.ndarray, K: np.ndarray, width: int,
+             height: int) -> Raycast:  # fmt: skip
+        """:func:`raycast` of the mesh alone at pose (cam_R_obj (3, 3), cam_t_obj (3,) mm)."""
+        R = np.asarray(cam_R_obj, np.float64)
+        rays = camera_rays(K, width, height)
+        # x_obj = Rᵀ(x_cam − t): the origin goes to −Rᵀt, directions turn by Rᵀ (lengths kept,
+        # so the ray parameter of a hit is still its camera Z).
+        rays[..., :3] = -R.T @ np.asarray(cam_t_obj, np.float64)
+        rays[..., 3:] = rays[..., 3:] @ R.astype(np.float32)
+        hits = _cast(self.scene, rays)
+        normals = (hits.normals.astype(np.float64) @ R.T).astype(np.float32)
+        return Raycast(hits.depth, hits.instance, normals, hits.triangle, hits.barycentric)
 
 
 def _cast(scene: o3d.t.geometry.RaycastingScene, rays: np.ndarray) -> Raycast:

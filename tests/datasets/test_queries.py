@@ -52,3 +52,23 @@ def test_query_samples_have_the_configured_counts_and_exact_targets(sphere):
     rotated = PosedModel(sphere.mesh, np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]]), CENTRE)
     q = sample_queries(rotated, R, K, 640, 480, cfg, np.random.default_rng(1))
     np.testing.assert_allclose(q.coords_obj @ rotated.R.T + CENTRE, q.pts_cam, atol=1e-9)
+
+
+def test_points_along_rays_lie_on_rays_through_the_object_within_reach(sphere):
+    from ncf.datasets.zoom import along_rays
+
+    reach = 120.0
+    pts = along_rays(sphere, 4000, reach, np.random.default_rng(3))
+    assert pts.shape == (4000, 3)
+    sdf = exact_ray_sdf(pts)
+    assert np.isfinite(sdf).all()  # every ray crosses the sphere
+    assert np.abs(sdf).max() <= reach + 1e-6
+    depth = np.linalg.norm(pts - CENTRE, axis=1)
+    in_front = np.linalg.norm(pts, axis=1) < np.linalg.norm(CENTRE) - R
+    behind = np.linalg.norm(pts, axis=1) > np.linalg.norm(CENTRE) + R
+    # Uniform offsets of ±120 mm about a crossing of a 50 mm sphere: both sides are covered,
+    # and most points are away from the surface (what the other candidates rarely give).
+    assert in_front.mean() > 0.15 and behind.mean() > 0.15
+    assert (np.abs(sdf) > 20.0).mean() > 0.6
+    assert depth.max() < R + reach + 1e-6
+    assert along_rays(sphere, 0, reach, np.random.default_rng(3)).shape == (0, 3)

@@ -4,7 +4,7 @@ import pytest
 from ncf.datasets.queries import surface_points
 from ncf.geometry import project, random_rotation
 from ncf.geometry.mesh import Mesh
-from ncf.render.raycast import Light, SceneObject, raycast, render
+from ncf.render.raycast import Light, ObjectRaycaster, SceneObject, raycast, render
 from ncf.render.visibility import render_depth_alone
 from ncf.synth.objects import builtin_objects
 
@@ -72,6 +72,20 @@ def test_windowed_depth_equals_the_full_image(box):
     t = t + np.array([60.0, 0.0, 0.0])
     full = raycast([box], [(R, t)], K, W, H).depth
     np.testing.assert_array_equal(render_depth_alone(box, (R, t), K, W, H), full)
+
+
+def test_casting_in_the_object_frame_equals_casting_the_posed_mesh(box):
+    caster = ObjectRaycaster(box)
+    for seed in range(3):
+        R, t = pose(seed, z=300.0 + 100.0 * seed)
+        posed, turned = raycast([box], [(R, t)], K, W, H), caster.cast(R, t, K, W, H)
+        hit = posed.instance >= 0
+        assert hit.mean() > 0.05
+        assert ((turned.instance >= 0) != hit).mean() < 1e-3  # float32 rays: edge pixels only
+        both = hit & (turned.instance >= 0)
+        np.testing.assert_allclose(turned.depth[both], posed.depth[both], atol=1e-2)
+        np.testing.assert_allclose(turned.normals[both], posed.normals[both], atol=1e-4)
+        assert (turned.depth[~(turned.instance >= 0)] == 0).all()
 
 
 def test_instance_ids_follow_depth_order(box):
