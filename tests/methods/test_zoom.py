@@ -13,8 +13,9 @@ from ncf.methods.base import Targets
 from ncf.methods.registry import load_estimator, method_of
 from ncf.training.loop import train
 
-SAMPLES = ZoomSampleConfig(near_surface=600, in_sphere=100, in_ball=200, inside=150, outside=150,
-                           per_view=128, mask_pixels=100, other_pixels=100)  # fmt: skip
+SAMPLES = ZoomSampleConfig(near_surface=600, in_sphere=100, in_ball=200, along_rays=200,
+                           inside=150, outside=150, per_view=128, mask_pixels=100,
+                           other_pixels=100)  # fmt: skip
 
 
 def zoom_config(root, out, **kwargs) -> TrainConfig:
