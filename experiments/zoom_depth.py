@@ -5,8 +5,10 @@ centred on the true centre at the true distance × each of ``--scales`` and esti
 prints, per scale, the median (and quartiles of the) error of the estimated centre's distance,
 mm. A field that reads depth from the image gives the same small error at every scale; one that
 marks the empty space along the rays as surface drifts with the zoom (the ruler: +77 mm at the
-true distance, docs/training.md). ``--profile N`` also prints, for N instances, the predicted
-and true ray SDF along the camera ray through a surface point.
+true distance, docs/training.md). Through the zoom at the true distance it also prints the
+surface precision: the share of the query points kept as correspondences (|predicted SDF| < δ)
+whose true ray SDF is within δ as well. ``--profile N`` also prints, for N instances, the
+predicted and true ray SDF along the camera ray through a surface point.
 
     .venv/bin/python experiments/zoom_depth.py --run ncf/weights/ruler_ncf \\
         --dataset outputs/demo/data --obj-id 4 --scales 0.85,1,1.15
@@ -39,6 +41,8 @@ def main() -> None:
     centre_obj, radius = planner.spheres[args.obj_id]
     instances = InstanceSet(args.dataset, args.split, (args.obj_id,), augment_images=False)
     errors: dict[float, list[float]] = {s: [] for s in scales}
+    precision: list[float] = []
+    delta = estimator.cfg.loss.sdf_clamp
     for index, example in enumerate(instances.examples):
         R, t = example.gt.cam_R_obj, example.gt.cam_t_obj
         rgb = instances.source_rgb(index)
@@ -51,10 +55,19 @@ def main() -> None:
             if found.has_pose:
                 centre_found = found.cam_R_obj @ centre_obj + found.cam_t_obj
                 errors[scale].append(np.linalg.norm(centre_found) - np.linalg.norm(centre))
+        zoom = zoom_on_point(example.K, centre, radius, planner.cfg.size, planner.cfg.fill)
+        maps = estimator.features(planner.warp(rgb, example.K, zoom))
+        found, _ = estimator.correspondences(maps, zoom, args.obj_id)
+        if len(found.pts_cam):
+            posed = PosedModel(instances.object_of(index).mesh, R, t)
+            true = posed.sdf_ray(found.pts_cam, posed.inside(found.pts_cam))
+            precision.append(float(np.mean(np.abs(true) < delta)))
         if index < args.profile:
             print_profile(estimator, instances, index, radius)
     print(f"{args.run}: object {args.obj_id}, {len(instances.examples)} instances, "
           f"radius {radius:.1f} mm")  # fmt: skip
+    print(f"  surface precision at the true distance: median {np.median(precision):.2f} "
+          f"(|SDF| < {delta:g} mm, {len(precision)} zooms with correspondences)")  # fmt: skip
     for scale in scales:
         e = np.array(errors[scale])
         if len(e) == 0:
