@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ncf.config import TrainConfig
+from ncf.config import TrainConfig, ZoomSampleConfig
 from ncf.runs import Run, is_run_folder
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
@@ -36,6 +36,10 @@ POSE_TRAINING = TrainConfig(
     checkpoint_every=625,
     log_every=50,
 )
+THIN_OBJECT_SAMPLES = ZoomSampleConfig(along_rays=4_000)
+"""The ruler's query points: also on the camera rays through its surface. Its field marked up to
+±100 mm of empty ray as surface without them, and its estimates lay a median 89 mm too far
+(docs/training.md §4)."""
 DETECTOR_TRAINING = TrainConfig(
     dataset="", split="", obj_ids=OBJECTS, out="", preset="detector", method="detector",
     steps=8_000, batch_size=16, lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=300,
@@ -69,6 +73,8 @@ class DemoRecipe:
     on this CPU, one network for four objects needs about four times the views of one object and
     sees fewer views per second, so per-object runs reach a useful pose sooner
     (docs/training.md). ``ncf/weights`` holds the runs trained so far."""
+    pose_samples: tuple[tuple[int, ZoomSampleConfig], ...] = ((4, THIN_OBJECT_SAMPLES),)
+    """(obj_id, query points) of the objects whose runs draw other query points than ``pose``'s."""
     detector: TrainConfig = DETECTOR_TRAINING
     """The detection stage's training."""
 
@@ -110,11 +116,14 @@ def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
     detector of all four objects."""
     common = {"dataset": str(data), "split": recipe.train_split, "val_split": recipe.val_split}
     configs = {}
+    samples = dict(recipe.pose_samples)
     for obj_id in recipe.pose_objects:
         for method in METHODS:
             name = run_name(method, obj_id)
-            configs[name] = dataclasses.replace(recipe.pose, method=method, obj_ids=(obj_id,),
-                                                out=str(runs / name), **common)  # fmt: skip
+            configs[name] = dataclasses.replace(
+                recipe.pose, method=method, obj_ids=(obj_id,), out=str(runs / name),
+                zoom_samples=samples.get(obj_id, recipe.pose.zoom_samples), **common,
+            )  # fmt: skip
     configs["detector"] = dataclasses.replace(recipe.detector, out=str(runs / "detector"),
                                               **common)  # fmt: skip
     return configs

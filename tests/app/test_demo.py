@@ -80,3 +80,15 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     assert "Per visible fraction" in page and "NCF, GT boxes" in page
     row = page[page.index("<td>2 (box)</td>"):].split("</tr>")[0]
     assert row.count("<td>–</td>") == 2, row  # BL-full, BL-visib: no model of the box
+
+
+def test_the_recipe_gives_the_ruler_points_along_its_rays(tmp_path):
+    from ncf.app.demo import training_configs
+    from ncf.config import ZoomSampleConfig
+
+    configs = training_configs(tmp_path / "data", tmp_path / "runs")
+    assert configs["ruler_ncf"].zoom_samples.along_rays == 4_000
+    assert configs["ruler_bl-full"].zoom_samples.along_rays == 4_000  # one recipe per object
+    for name in ("pebble_ncf", "box_ncf", "can_ncf", "pebble_bl-full"):
+        assert configs[name].zoom_samples == ZoomSampleConfig()  # along_rays 0
+    assert configs["ruler_ncf"].out == str(tmp_path / "runs" / "ruler_ncf")
