@@ -146,7 +146,7 @@ class ZoomSampleConfig:
     radii of the surface point along the ray: the empty space in front of and behind the
     object that the test-time query points fill. A thin object (the ruler) covers little of
     its bounding ball, so the other candidates rarely fall there and its field marks that
-    space as surface (docs/training.md, "The ruler's depth")."""
+    space as surface (docs/training.md §4)."""
     inside: int = 2_000
     outside: int = 2_000
     """Cached per instance: this many candidates inside and outside the model."""
