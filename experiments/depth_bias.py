@@ -9,11 +9,13 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 from pathlib import Path
 
 import numpy as np
+
+from ncf.bop import BopDataset
+from ncf.bop.results import read_results
+from ncf.eval.metrics import re
 
 
 def main() -> None:
@@ -23,23 +25,20 @@ def main() -> None:
     parser.add_argument("obj_id", type=int)
     parser.add_argument("--split", default="test")
     args = parser.parse_args()
+    dataset = BopDataset(args.dataset)
     gts = {}
-    for path in sorted((args.dataset / args.split).glob("*/scene_gt.json")):
-        for im_id, instances in json.loads(path.read_text()).items():
+    for scene_id in dataset.scene_ids(args.split):
+        for im_id, instances in (dataset.scene(args.split, scene_id).gt or {}).items():
             for gt in instances:
-                gts.setdefault((int(path.parent.name), int(im_id), gt["obj_id"]), gt)
+                gts.setdefault((scene_id, im_id, gt.obj_id), gt)
     dz, rel, rot = [], [], []
-    for row in csv.DictReader(open(args.results)):
-        if int(row["obj_id"]) != args.obj_id:
+    for est in read_results(args.results):
+        if est.obj_id != args.obj_id:
             continue
-        gt = gts[(int(row["scene_id"]), int(row["im_id"]), args.obj_id)]
-        t, t_gt = np.array(row["t"].split(), float), np.array(gt["cam_t_m2c"], float)
-        R = np.array(row["R"].split(), float).reshape(3, 3)
-        R_gt = np.array(gt["cam_R_m2c"], float).reshape(3, 3)
-        dz.append(t[2] - t_gt[2])
-        rel.append(abs(t[2] - t_gt[2]) / t_gt[2])
-        cos = np.clip((np.trace(R.T @ R_gt) - 1) / 2, -1, 1)
-        rot.append(np.degrees(np.arccos(cos)))
+        gt = gts[(est.scene_id, est.im_id, args.obj_id)]
+        dz.append(est.cam_t_obj[2] - gt.cam_t_obj[2])
+        rel.append(abs(dz[-1]) / gt.cam_t_obj[2])
+        rot.append(re(est.cam_R_obj, gt.cam_R_obj))
     print(f"{len(dz)} estimates of object {args.obj_id}: ΔZ median {np.median(dz):+.0f} mm, "
           f"|ΔZ|/Z median {np.median(rel):.3f}, rotation error median "
           f"{np.median(rot):.0f}°")  # fmt: skip
