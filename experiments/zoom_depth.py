@@ -5,9 +5,9 @@ centred on the true centre at the true distance × each of ``--scales`` and esti
 prints, per scale, the median (and quartiles of the) error of the estimated centre's distance,
 mm. A field that reads depth from the image gives the same small error at every scale; one that
 marks the empty space along the rays as surface drifts with the zoom (the ruler: +77 mm at the
-true distance, docs/training.md). Through the zoom at the true distance it also prints the
-surface precision: the share of the query points kept as correspondences (|predicted SDF| < δ)
-whose true ray SDF is within δ as well. ``--profile N`` also prints, for N instances, the
+true distance, docs/training.md). Per scale it also prints the surface precision: the share
+of the query points kept as correspondences (|predicted SDF| < δ) whose true ray SDF is within
+δ as well. ``--profile N`` also prints, for N instances, the
 predicted and true ray SDF along the camera ray through a surface point.
 
     .venv/bin/python experiments/zoom_depth.py --run ncf/weights/ruler_ncf \\
@@ -41,33 +41,29 @@ def main() -> None:
     centre_obj, radius = planner.spheres[args.obj_id]
     instances = InstanceSet(args.dataset, args.split, (args.obj_id,), augment_images=False)
     errors: dict[float, list[float]] = {s: [] for s in scales}
-    precision: list[float] = []
+    precision: dict[float, list[float]] = {s: [] for s in scales}
     delta = estimator.cfg.loss.sdf_clamp
     for index, example in enumerate(instances.examples):
         R, t = example.gt.cam_R_obj, example.gt.cam_t_obj
         rgb = instances.source_rgb(index)
         centre = R @ centre_obj + t
+        posed = PosedModel(instances.object_of(index).mesh, R, t)
         for scale in scales:
             zoom = zoom_on_point(example.K, centre * scale, radius, planner.cfg.size,
                                  planner.cfg.fill)  # fmt: skip
             timings = {"features": 0.0, "field": 0.0, "ransac": 0.0}
-            found = estimator.look(rgb, example.K, zoom, args.obj_id, timings, False)
+            found = estimator.look(rgb, example.K, zoom, args.obj_id, timings, True)
             if found.has_pose:
                 centre_found = found.cam_R_obj @ centre_obj + found.cam_t_obj
                 errors[scale].append(np.linalg.norm(centre_found) - np.linalg.norm(centre))
-        zoom = zoom_on_point(example.K, centre, radius, planner.cfg.size, planner.cfg.fill)
-        maps = estimator.features(planner.warp(rgb, example.K, zoom))
-        found, _ = estimator.correspondences(maps, zoom, args.obj_id)
-        if len(found.pts_cam):
-            posed = PosedModel(instances.object_of(index).mesh, R, t)
-            true = posed.sdf_ray(found.pts_cam, posed.inside(found.pts_cam))
-            precision.append(float(np.mean(np.abs(true) < delta)))
+            kept = found.correspondences.pts_cam if found.correspondences else None
+            if kept is not None and len(kept):
+                true = posed.sdf_ray(kept, posed.inside(kept))
+                precision[scale].append(float(np.mean(np.abs(true) < delta)))
         if index < args.profile:
             print_profile(estimator, instances, index, radius)
     print(f"{args.run}: object {args.obj_id}, {len(instances.examples)} instances, "
           f"radius {radius:.1f} mm")  # fmt: skip
-    print(f"  surface precision at the true distance: median {np.median(precision):.2f} "
-          f"(|SDF| < {delta:g} mm, {len(precision)} zooms with correspondences)")  # fmt: skip
     for scale in scales:
         e = np.array(errors[scale])
         if len(e) == 0:
@@ -75,7 +71,8 @@ def main() -> None:
             continue
         q1, q2, q3 = np.percentile(e, [25, 50, 75])
         print(f"  zoom at {scale:.2f} × the distance: depth error median {q2:+.1f} mm "
-              f"(quartiles {q1:+.1f}, {q3:+.1f}; {len(e)} poses)")  # fmt: skip
+              f"(quartiles {q1:+.1f}, {q3:+.1f}; {len(e)} poses), surface precision median "
+              f"{np.median(precision[scale]):.2f} (|SDF| < {delta:g} mm)")  # fmt: skip
 
 
 def print_profile(estimator, instances: InstanceSet, index: int, radius: float) -> None:
