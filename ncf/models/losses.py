@@ -88,6 +88,21 @@ class SymmetryGroup:
         return [(k, min(k + step, self.num_symmetries))
                 for k in range(0, self.num_symmetries, step)]  # fmt: skip
 
+    def weighted_only(self, pred: torch.Tensor, weight: torch.Tensor
+                      ) -> tuple[SymmetryGroup, torch.Tensor, torch.Tensor]:  # fmt: skip
+        """The group, ``pred`` (b, N, 3) and ``weight`` (b, N) cut to each example's points of
+        non-zero weight (b, K, ·), K the largest count, the rest padded with weight 0: the
+        symmetry search's costs are the same, at K / N of the work (a baseline's pixels outside
+        the mask, NCF's points away from the surface weigh 0)."""
+        kept = weight != 0
+        k = int(kept.sum(-1).max()) if kept.numel() else 0
+        if k == weight.shape[-1]:
+            return self, pred, weight
+        order = torch.argsort((~kept).to(torch.uint8), dim=-1, stable=True)[:, :k]
+        rows = order[..., None].expand(-1, -1, 3)
+        group = SymmetryGroup(self.index, self.coords.gather(1, rows), self.A, self.b)
+        return group, pred.gather(1, rows), weight.gather(1, order)
+
     def best(self, cost: Callable[[torch.Tensor], torch.Tensor]) -> torch.Tensor:
         """(b,) per example the symmetry of least ``cost(targets (b, s, N, 3)) → (b, s)``,
         searched chunk by chunk (first of equals)."""
@@ -140,8 +155,9 @@ def symmetric_huber(
         # all S (an object with a continuous axis has 315), then differentiate that one only.
         if group.num_symmetries > 1:
             with torch.no_grad():
-                cost = partial(_weighted_huber, pred.detach(), w / w.shape[-1], delta)
-                best = group.best(cost)
+                searched, pred_kept, w_kept = group.weighted_only(pred.detach(), w)
+                cost = partial(_weighted_huber, pred_kept, w_kept / w.shape[-1], delta)
+                best = searched.best(cost)
         else:
             best = torch.zeros(len(group.index), dtype=torch.long, device=coords.device)
         per_point = F.huber_loss(pred, group.chosen(best), reduction="none", delta=delta).sum(-1)

@@ -189,3 +189,27 @@ def test_the_chunked_symmetry_search_is_the_min_over_every_symmetry(monkeypatch,
     brute.backward()
     assert loss.item() == pytest.approx(brute.item(), rel=1e-6)
     torch.testing.assert_close(ours, pred.grad)
+
+
+def test_the_symmetry_search_ignores_points_of_zero_weight_and_keeps_the_min():
+    """The search runs on each example's weighted points only: an example with every point
+    weighted, one with none and one with a few give the brute-force min's loss and gradient."""
+    R, t = can_symmetries()
+    gen = torch.Generator().manual_seed(1)
+    coords_gt = torch.rand(3, 50, 3, generator=gen) * 2 - 1
+    explicit = (coords_gt[:, None] - t[None, :, None]) @ R[None]
+    weight = torch.ones(3, 50)
+    weight[1] = 0.0
+    weight[2, 7:] = 0.0
+    pred = (explicit[:, 300] + 0.05 * torch.randn(3, 50, 3, generator=gen)).requires_grad_(True)
+    loss = symmetric_huber(pred, SymmetricTargets.of_transforms(coords_gt, R, t), weight, 0.1)
+    loss.backward()
+    ours = pred.grad.clone()
+    pred.grad = None
+    per_sym = F.huber_loss(pred[:, None].expand_as(explicit), explicit, reduction="none",
+                           delta=0.1).sum(-1)  # fmt: skip
+    brute = (per_sym * weight[:, None]).mean(-1).min(dim=1).values.mean()
+    brute.backward()
+    assert loss.item() == pytest.approx(brute.item(), rel=1e-6)
+    torch.testing.assert_close(ours, pred.grad)
+    assert ours[1].abs().max() == 0 and ours[2, 7:].abs().max() == 0
