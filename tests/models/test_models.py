@@ -166,50 +166,52 @@ def can_symmetries() -> tuple[torch.Tensor, torch.Tensor]:
     return tuple(torch.as_tensor(a, dtype=torch.float32) for a in symmetry_transforms(info))
 
 
+def against_brute_force(pred: torch.Tensor, coords_gt: torch.Tensor, weight: torch.Tensor):
+    """symmetric_huber's loss and gradient for the can's symmetries, the brute-force min's
+    (the targets under every symmetry made explicitly) and the per-symmetry costs (B, S)."""
+    R, t = can_symmetries()
+    pred = pred.detach().requires_grad_(True)
+    loss = symmetric_huber(pred, SymmetricTargets.of_transforms(coords_gt, R, t), weight, 0.1)
+    (ours,) = torch.autograd.grad(loss, pred)
+    explicit = (coords_gt[:, None] - t[None, :, None]) @ R[None]  # (B, S, N, 3): Rᵀ(ȳ − t) rows
+    per_sym = F.huber_loss(pred[:, None].expand_as(explicit), explicit, reduction="none",
+                           delta=0.1).sum(-1)  # fmt: skip
+    per_sym = (per_sym * weight[:, None]).mean(-1)
+    brute = per_sym.min(dim=1).values.mean()
+    (theirs,) = torch.autograd.grad(brute, pred)
+    return (loss.item(), ours), (brute.item(), theirs), per_sym.detach()
+
+
+def targets_of_symmetry(coords_gt: torch.Tensor, index: int) -> torch.Tensor:
+    """(B, N, 3): the GT coordinates under the can's symmetry ``index``."""
+    R, t = can_symmetries()
+    return (coords_gt - t[index]) @ R[index]
+
+
 @pytest.mark.parametrize("chunk", [1 << 20, 37 * 40])  # all at once; 37 symmetries per chunk
 def test_the_chunked_symmetry_search_is_the_min_over_every_symmetry(monkeypatch, chunk):
     monkeypatch.setattr(losses, "SYMMETRY_CHUNK_ELEMENTS", chunk)
-    R, t = can_symmetries()
     gen = torch.Generator().manual_seed(0)
     coords_gt = torch.rand(3, 40, 3, generator=gen) * 2 - 1
-    explicit = (coords_gt[:, None] - t[None, :, None]) @ R[None]  # (B, S, N, 3): Rᵀ(ȳ − t) rows
     weight = (torch.rand(3, 40, generator=gen) < 0.6).float()
     pred = torch.rand(3, 40, 3, generator=gen) * 2 - 1
-    pred[0] = explicit[0, 417] + 0.01 * torch.randn(40, 3, generator=gen)  # near symmetry 417
-    pred.requires_grad_(True)
-    loss = symmetric_huber(pred, SymmetricTargets.of_transforms(coords_gt, R, t), weight, 0.1)
-    loss.backward()
-    ours = pred.grad.clone()
-    pred.grad = None
-    per_sym = F.huber_loss(pred[:, None].expand_as(explicit), explicit, reduction="none",
-                           delta=0.1).sum(-1)  # fmt: skip
-    per_sym = (per_sym * weight[:, None]).mean(-1)  # (B, S)
+    pred[0] = targets_of_symmetry(coords_gt, 417)[0] + 0.01 * torch.randn(40, 3, generator=gen)
+    (loss, ours), (brute, theirs), per_sym = against_brute_force(pred, coords_gt, weight)
     assert per_sym[0].argmin().item() == 417
-    brute = per_sym.min(dim=1).values.mean()
-    brute.backward()
-    assert loss.item() == pytest.approx(brute.item(), rel=1e-6)
-    torch.testing.assert_close(ours, pred.grad)
+    assert loss == pytest.approx(brute, rel=1e-6)
+    torch.testing.assert_close(ours, theirs)
 
 
 def test_the_symmetry_search_ignores_points_of_zero_weight_and_keeps_the_min():
     """The search runs on each example's weighted points only: an example with every point
     weighted, one with none and one with a few give the brute-force min's loss and gradient."""
-    R, t = can_symmetries()
     gen = torch.Generator().manual_seed(1)
     coords_gt = torch.rand(3, 50, 3, generator=gen) * 2 - 1
-    explicit = (coords_gt[:, None] - t[None, :, None]) @ R[None]
     weight = torch.ones(3, 50)
     weight[1] = 0.0
     weight[2, 7:] = 0.0
-    pred = (explicit[:, 300] + 0.05 * torch.randn(3, 50, 3, generator=gen)).requires_grad_(True)
-    loss = symmetric_huber(pred, SymmetricTargets.of_transforms(coords_gt, R, t), weight, 0.1)
-    loss.backward()
-    ours = pred.grad.clone()
-    pred.grad = None
-    per_sym = F.huber_loss(pred[:, None].expand_as(explicit), explicit, reduction="none",
-                           delta=0.1).sum(-1)  # fmt: skip
-    brute = (per_sym * weight[:, None]).mean(-1).min(dim=1).values.mean()
-    brute.backward()
-    assert loss.item() == pytest.approx(brute.item(), rel=1e-6)
-    torch.testing.assert_close(ours, pred.grad)
+    pred = targets_of_symmetry(coords_gt, 300) + 0.05 * torch.randn(3, 50, 3, generator=gen)
+    (loss, ours), (brute, theirs), _ = against_brute_force(pred, coords_gt, weight)
+    assert loss == pytest.approx(brute, rel=1e-6)
+    torch.testing.assert_close(ours, theirs)
     assert ours[1].abs().max() == 0 and ours[2, 7:].abs().max() == 0
