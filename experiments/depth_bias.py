@@ -39,6 +39,8 @@ def main() -> None:
         dz.append(est.cam_t_obj[2] - gt.cam_t_obj[2])
         rel.append(abs(dz[-1]) / gt.cam_t_obj[2])
         rot.append(re(est.cam_R_obj, gt.cam_R_obj))
+    if not dz:
+        parser.exit(2, f"{args.results}: no estimates of object {args.obj_id}\n")
     print(f"{len(dz)} estimates of object {args.obj_id}: ΔZ median {np.median(dz):+.0f} mm, "
           f"|ΔZ|/Z median {np.median(rel):.3f}, rotation error median "
           f"{np.median(rot):.0f}°")  # fmt: skip
