@@ -236,7 +236,7 @@ PRESETS: dict[str, ModelConfig] = {
 
 
 def preset(name: str) -> ModelConfig:
-    """The named preset (``paper``, ``small`` or ``tiny``)."""
+    """The named preset, one of :data:`PRESETS`."""
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
     return PRESETS[name]
