@@ -191,6 +191,8 @@ def _table(scores: Scores, error_types: list[str], instances: list[GTInstance], 
         for e in error_types:
             row[f"ar_{e}"] = scores.recall(e, where)
         row["ar"] = float(np.mean([row[f"ar_{e}"] for e in error_types])) if error_types else 0.0
+        if "mssd" in error_types:  # the classic single-threshold figure (CORRECT_THRESHOLDS[1])
+            row["recall_mssd_0.1d"] = scores.recall_at("mssd", 1, where)
         rows.append(row)
     return rows
 

@@ -95,6 +95,9 @@ def test_cli_writes_scores_and_tables(tmp_path):
     rows = json.loads((folder / "per_object.json").read_text())
     assert [r["obj_id"] for r in rows] == ["1", "5", "6", "8"]
     assert np.isclose(rows[3]["ar"], 0.0)
+    # Object 1's AR_MSSD 0.95 over 2 instances × 10 thresholds: one miss, at 0.05 d only.
+    assert np.isclose(rows[0]["ar_mssd"], 0.95)
+    assert [r["recall_mssd_0.1d"] for r in rows] == [1.0, 1.0, 1.0, 0.0]
     assert (folder / "per_visibility.md").read_text().startswith("| visibility |")
 
 

@@ -60,3 +60,15 @@ def test_recall_is_pooled_and_invalid_gts_never_count():
     assert s.recall("mssd") == 0.0
     good = record(0.9, {0: 7.0, 1: 0.0})  # 7 / 100 = 0.07: below 9 of the 10 thresholds
     assert score([good], instances, ["mssd"], {3: 100.0}, 640).recall("mssd") == pytest.approx(0.9)
+
+
+def test_recall_at_one_threshold_counts_the_instances_below_it():
+    gts = {(1, 0): [GroundTruth(3, np.eye(3), np.zeros(3))] * 4}
+    infos = {(1, 0): [info(0.9)] * 4}
+    instances = valid_gts([Target(1, 0, 3, 4)], gts, infos)
+    # e / d = 0.04, 0.07, 0.12, none: below 0.05 one of four, below 0.10 two, below 0.15 three.
+    estimates = [record(0.9 - 0.1 * g, {g: e}, est_id=g) for g, e in enumerate((4.0, 7.0, 12.0))]
+    s = score(estimates, instances, ["mssd"], {3: 100.0}, 640)
+    assert [s.recall_at("mssd", k) for k in range(4)] == [0.25, 0.5, 0.75, 0.75]
+    assert s.recall("mssd") == pytest.approx((0.25 + 0.5 + 8 * 0.75) / 10)
+    assert s.recall_at("mssd", 1, where=lambda g: g.gt_id >= 2) == 0.0
