@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ncf.config import TrainConfig, ZoomSampleConfig
+from ncf.config import PresetName, TrainConfig, ZoomSampleConfig
 from ncf.runs import Run, is_run_folder
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
@@ -36,10 +36,22 @@ POSE_TRAINING = TrainConfig(
     checkpoint_every=625,
     log_every=50,
 )
-THIN_OBJECT_SAMPLES = ZoomSampleConfig(along_rays=4_000)
-"""The ruler's query points: also on the camera rays through its surface. Its field marked up to
-±100 mm of empty ray as surface without them, and its estimates lay a median 89 mm too far
-(docs/training.md §4)."""
+
+
+@dataclass(frozen=True)
+class ObjectTraining:
+    """What one object's pose runs (every method alike) change in the recipe's ``pose``."""
+
+    preset: PresetName | None = None
+    """The network (and zoom size) in place of ``pose.preset``."""
+    zoom_samples: ZoomSampleConfig | None = None
+    """The query points in place of ``pose.zoom_samples``."""
+
+
+THIN_OBJECT = ObjectTraining(preset="zoom-96", zoom_samples=ZoomSampleConfig(along_rays=4_000))
+"""The ruler's runs: query points also on the camera rays through its surface (without them its
+field marked up to ±100 mm of empty ray as surface and its estimates lay a median 89 mm too far)
+and a 96 px zoom (its 28 mm width is ~9 px of a 64 px one); docs/training.md §4."""
 DETECTOR_TRAINING = TrainConfig(
     dataset="", split="", obj_ids=OBJECTS, out="", preset="detector", method="detector",
     steps=8_000, batch_size=16, lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=300,
@@ -73,8 +85,8 @@ class DemoRecipe:
     on this CPU, one network for four objects needs about four times the views of one object and
     sees fewer views per second, so per-object runs reach a useful pose sooner
     (docs/training.md). ``ncf/weights`` holds the runs trained so far."""
-    pose_samples: tuple[tuple[int, ZoomSampleConfig], ...] = ((4, THIN_OBJECT_SAMPLES),)
-    """(obj_id, query points) of the objects whose runs draw other query points than ``pose``'s."""
+    pose_objects_training: tuple[tuple[int, ObjectTraining], ...] = ((4, THIN_OBJECT),)
+    """(obj_id, what its runs change in ``pose``) of the objects not trained with ``pose`` alone."""
     detector: TrainConfig = DETECTOR_TRAINING
     """The detection stage's training."""
 
@@ -116,14 +128,18 @@ def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
     detector of all four objects."""
     common = {"dataset": str(data), "split": recipe.train_split, "val_split": recipe.val_split}
     configs = {}
-    samples = dict(recipe.pose_samples)
+    per_object = dict(recipe.pose_objects_training)
     for obj_id in recipe.pose_objects:
+        changes = per_object.get(obj_id, ObjectTraining())
+        pose = dataclasses.replace(
+            recipe.pose,
+            preset=changes.preset or recipe.pose.preset,
+            zoom_samples=changes.zoom_samples or recipe.pose.zoom_samples,
+        )
         for method in METHODS:
             name = run_name(method, obj_id)
-            configs[name] = dataclasses.replace(
-                recipe.pose, method=method, obj_ids=(obj_id,), out=str(runs / name),
-                zoom_samples=samples.get(obj_id, recipe.pose.zoom_samples), **common,
-            )  # fmt: skip
+            configs[name] = dataclasses.replace(pose, method=method, obj_ids=(obj_id,),
+                                                out=str(runs / name), **common)  # fmt: skip
     configs["detector"] = dataclasses.replace(recipe.detector, out=str(runs / "detector"),
                                               **common)  # fmt: skip
     return configs

@@ -82,13 +82,16 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     assert row.count("<td>–</td>") == 2, row  # BL-full, BL-visib: no model of the box
 
 
-def test_the_recipe_gives_the_ruler_points_along_its_rays(tmp_path):
+def test_the_recipe_gives_the_ruler_points_along_its_rays_and_a_larger_zoom(tmp_path):
     from ncf.app.demo import training_configs
     from ncf.config import ZoomSampleConfig
 
     configs = training_configs(tmp_path / "data", tmp_path / "runs")
-    assert configs["ruler_ncf"].zoom_samples.along_rays == 4_000
-    assert configs["ruler_bl-full"].zoom_samples.along_rays == 4_000  # one recipe per object
+    for name in ("ruler_ncf", "ruler_bl-full", "ruler_bl-visib"):  # one recipe per object
+        assert configs[name].zoom_samples.along_rays == 4_000
+        assert configs[name].preset == "zoom-96"
+        assert configs[name].method == name.removeprefix("ruler_")
     for name in ("pebble_ncf", "box_ncf", "can_ncf", "pebble_bl-full"):
         assert configs[name].zoom_samples == ZoomSampleConfig()  # along_rays 0
+        assert configs[name].preset == "zoom"
     assert configs["ruler_ncf"].out == str(tmp_path / "runs" / "ruler_ncf")
