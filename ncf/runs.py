@@ -243,6 +243,40 @@ class Run:
             write_text(path, "\n".join(kept) + "\n")
 
 
+RESUMABLE_CHANGES = frozenset({
+    "out", "dataset", "steps", "epochs", "device", "precision", "workers", "val_split",
+    "val_every", "val_examples", "val_poses", "checkpoint_every", "log_every",
+})  # fmt: skip
+"""Training settings a resumed run may change: where its files are, how long it trains, the
+machine it runs on and how it reports. Any other change would go on from weights trained under
+other settings as if they were this run's."""
+
+
+def check_resume(path: str | Path, train: dict[str, Any]) -> None:
+    """DataError naming the first setting of RUN/config.json's training config that ``train``
+    (a ``TrainConfig`` as a dict) changes, beyond :data:`RESUMABLE_CHANGES`. A setting the
+    stored config lacks predates that option and is not compared."""
+    stored = Run.read(path).train
+    asked = json.loads(json.dumps(train))  # tuples → lists, as stored
+
+    def first_change(old: Any, new: Any, key: str) -> tuple[str, Any, Any] | None:
+        if isinstance(old, dict) and isinstance(new, dict):
+            for name in old:
+                change = first_change(old[name], new.get(name), f"{key}.{name}")
+                if change:
+                    return change
+            return None
+        return None if old == new else (key, old, new)
+
+    for name in sorted(set(stored) - RESUMABLE_CHANGES):
+        change = first_change(stored[name], asked.get(name), name)
+        if change:
+            key, old, new = change
+            raise DataError(Path(path) / CONFIG, f"train.{key}",
+                            f"the run was trained with {old!r}, this call asks for {new!r}: "
+                            "resume with the run's settings or train into a new --out")  # fmt: skip
+
+
 def is_run_folder(path: str | Path) -> bool:
     """Whether ``path`` holds a run's config and weights."""
     return (Path(path) / CONFIG).is_file() and (Path(path) / WEIGHTS).is_file()

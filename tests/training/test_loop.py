@@ -1,4 +1,5 @@
 import csv
+import dataclasses
 import itertools
 import os
 import subprocess
@@ -169,3 +170,19 @@ def test_auto_precision_is_bf16_only_where_native_and_the_run_records_it(
     train(config(toy_root, tmp_path / "r", steps=1, precision="auto", device="cpu"))
     recorded = json.loads((tmp_path / "r" / "config.json").read_text())["train"]["precision"]
     assert recorded == ("bf16" if native else "fp32")
+
+
+def test_resume_refuses_other_settings_and_allows_more_steps(toy_root, tmp_path):
+    train(config(toy_root, tmp_path, steps=3))
+    stored = (tmp_path / "config.json").read_text()
+    for change, field in (({"lr": 3e-3}, "train.lr"), ({"preset": "small"}, "train.preset"),
+                          ({"samples": dataclasses.replace(SAMPLES, inside=151)},
+                           "train.samples.inside")):  # fmt: skip
+        with pytest.raises(DataError) as error:
+            train(config(toy_root, tmp_path, **change), resume=True)
+        assert error.value.field == field and error.value.path == tmp_path / "config.json"
+    assert (tmp_path / "config.json").read_text() == stored  # nothing rewritten
+    # Longer, reporting otherwise, from another folder name of the dataset: the same run.
+    logs = train(config(toy_root, tmp_path, steps=4, log_every=2, dataset=str(toy_root) + "/"),
+                 resume=True)  # fmt: skip
+    assert [log.step for log in logs] == [4]
