@@ -46,6 +46,16 @@ def lmo_root() -> Path:
     return LMO
 
 
+TINY_RUN_OPTIONS = (
+    "--split", "test", "--obj-ids", "1", "--preset", "tiny", "--batch-size", "2", "--lr", "1e-3",
+    "--optimizer", "adam", "--checkpoint-every", "20", "--no-augment",
+    "--samples-near-surface", "600", "--samples-in-sphere", "100", "--samples-in-frustum", "100",
+    "--samples-inside", "150", "--samples-outside", "150",
+)  # fmt: skip
+"""``ncf train`` options of :func:`tiny_run`'s settings (with --dataset, --out, --steps): what
+resuming it takes."""
+
+
 @pytest.fixture(scope="session")
 def tiny_run(toy_root, tmp_path_factory) -> Path:
     """A tiny-preset run trained briefly on the toy dataset's object 1 (a box): enough to have

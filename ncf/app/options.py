@@ -121,7 +121,10 @@ def config_options(cls: type, skip: tuple[str, ...] = (), prefix: str = "",
             continue
         if optional:
             annotation = annotation | None
-        option = typer.Option(_option(name), *ALIASES.get(name, ()), help=help_text,
+        flag = _option(name)
+        if kind is bool:  # --augment / --no-augment: a default of True must be switchable off
+            flag = f"{flag}/--no-{flag[2:]}"
+        option = typer.Option(flag, *ALIASES.get(name, ()), help=help_text,
                               metavar=metavar, show_default=not required)  # fmt: skip
         annotated = Annotated[annotation, option]
         params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default,

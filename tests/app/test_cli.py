@@ -1,4 +1,5 @@
 import json
+import shutil
 import subprocess
 import sys
 
@@ -6,6 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from ncf.app.cli import app
+from tests.conftest import TINY_RUN_OPTIONS
 
 runner = CliRunner()
 
@@ -254,3 +256,18 @@ def test_options_defaulting_to_none_keep_their_name_and_help_on_every_python():
     assert _without_implicit_optional(Optional[int]) == Optional[int]  # noqa: UP045
     help_text = runner.invoke(app, ["estimate", "--help"], terminal_width=200).output
     assert "--json " in help_text and "JSON of --image" in help_text
+
+
+def test_train_resumes_with_the_runs_settings_and_refuses_others_in_one_line(tiny_run, toy_root,
+                                                                             tmp_path):  # fmt: skip
+    run = shutil.copytree(tiny_run, tmp_path / "run")
+    args = ["train", "--dataset", str(toy_root), *TINY_RUN_OPTIONS, "--out", str(run),
+            "--steps", "21", "--resume"]  # fmt: skip
+    switched_on = [a for a in args if a != "--no-augment"]  # augmentation's default: on
+    result = runner.invoke(app, switched_on)
+    assert result.exit_code == 2, result.output
+    (line,) = result.stderr.strip().splitlines()
+    assert "config.json: train.augment: the run was trained with False" in line
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert json.loads((run / "config.json").read_text())["train"]["steps"] == 21

@@ -12,6 +12,7 @@ from safetensors.torch import save_file
 from typer.testing import CliRunner
 
 from ncf.app.cli import app
+from tests.conftest import TINY_RUN_OPTIONS
 
 runner = CliRunner()
 CASES = settings(max_examples=20, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -131,8 +132,8 @@ def test_tensors_of_the_wrong_shape_are_one_line(tiny_run, toy_root, tmp_path, t
         args = ["estimate", "--run", str(run), "--dataset", str(toy_root), "--out",
                 str(tmp_path / "r_toy-test.csv")]  # fmt: skip
     else:
-        args = ["train", "--dataset", str(toy_root), "--split", "test", "--obj-ids", "1",
-                "--out", str(run), "--preset", "tiny", "--steps", "30", "--resume"]  # fmt: skip
+        args = ["train", "--dataset", str(toy_root), *TINY_RUN_OPTIONS, "--out", str(run),
+                "--steps", "30", "--resume"]  # fmt: skip
     result = runner.invoke(app, args)
     assert result.exit_code == 2, result.output
     (line,) = result.stderr.strip().splitlines()

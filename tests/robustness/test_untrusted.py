@@ -6,6 +6,7 @@ import shutil
 from typer.testing import CliRunner
 
 from ncf.app.cli import app
+from tests.conftest import TINY_RUN_OPTIONS
 
 runner = CliRunner()
 
@@ -19,9 +20,8 @@ def test_a_pickled_training_state_is_refused_on_resume(tiny_run, toy_root, tmp_p
     run = tmp_path / "run"
     shutil.copytree(tiny_run, run)
     (run / "state.safetensors").write_bytes(pickle.dumps(Payload()))
-    result = runner.invoke(app, ["train", "--dataset", str(toy_root), "--split", "test",
-                                 "--obj-id", "1", "--preset", "tiny", "--out", str(run),
-                                 "--steps", "30", "--resume"])  # fmt: skip
+    result = runner.invoke(app, ["train", "--dataset", str(toy_root), *TINY_RUN_OPTIONS,
+                                 "--out", str(run), "--steps", "30", "--resume"])  # fmt: skip
     assert result.exit_code == 2
     assert "state.safetensors" in result.output and "not a safetensors" in result.output
     assert not __import__("pathlib").Path("/tmp/ncf_pwned").exists()
