@@ -254,22 +254,22 @@ other settings as if they were this run's."""
 
 def check_resume(path: str | Path, train: dict[str, Any]) -> None:
     """DataError naming the first setting of RUN/config.json's training config that ``train``
-    (a ``TrainConfig`` as a dict) changes, beyond :data:`RESUMABLE_CHANGES`. A setting the
-    stored config lacks predates that option and is not compared."""
+    (a ``TrainConfig`` as a dict) changes, beyond :data:`RESUMABLE_CHANGES`. A setting only
+    one of the two has (from another version of ncf) is not compared."""
     stored = Run.read(path).train
     asked = json.loads(json.dumps(train))  # tuples → lists, as stored
 
     def first_change(old: Any, new: Any, key: str) -> tuple[str, Any, Any] | None:
         if isinstance(old, dict) and isinstance(new, dict):
-            for name in old:
-                change = first_change(old[name], new.get(name), f"{key}.{name}")
+            for name in sorted(old.keys() & new.keys()):
+                change = first_change(old[name], new[name], f"{key}.{name}")
                 if change:
                     return change
             return None
         return None if old == new else (key, old, new)
 
-    for name in sorted(set(stored) - RESUMABLE_CHANGES):
-        change = first_change(stored[name], asked.get(name), name)
+    for name in sorted((stored.keys() & asked.keys()) - RESUMABLE_CHANGES):
+        change = first_change(stored[name], asked[name], name)
         if change:
             key, old, new = change
             raise DataError(Path(path) / CONFIG, f"train.{key}",
