@@ -95,3 +95,19 @@ def test_the_recipe_gives_the_ruler_points_along_its_rays_and_a_larger_zoom(tmp_
         assert configs[name].zoom_samples == ZoomSampleConfig()  # along_rays 0
         assert configs[name].preset == "zoom"
     assert configs["ruler_ncf"].out == str(tmp_path / "runs" / "ruler_ncf")
+
+
+def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
+    from types import SimpleNamespace
+
+    from ncf.app.demo import recipe_of
+
+    def run(preset, steps):
+        train = {"preset": preset, "batch_size": 16, "lr": 1e-3, "optimizer": "adam",
+                 "roll_deg": 180.0, "steps": 20_000}  # fmt: skip
+        return SimpleNamespace(train=train, trained_steps=lambda: steps)
+
+    settings = recipe_of([run("zoom", 20_000), run("zoom-96", 20_000), run("zoom", 7_500)])
+    assert settings["preset"] == "zoom / zoom-96"
+    assert settings["steps"] == "7500 / 20000"
+    assert settings["lr"] == 1e-3 and settings["roll_deg"] == 180.0
