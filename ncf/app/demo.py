@@ -180,8 +180,8 @@ def recipe_of(runs: list[Run]) -> dict:
     """The training settings of the runs, for the report; ``preset`` and ``steps`` (the steps
     the weights actually had) are text, each distinct value of the runs once."""
     train = runs[0].train
-    settings = {k: train[k] for k in ("preset", "batch_size", "lr", "optimizer")}
-    settings["preset"] = " / ".join(sorted({run.train["preset"] for run in runs}))
+    settings = {"preset": " / ".join(sorted({run.train["preset"] for run in runs}))}
+    settings |= {k: train[k] for k in ("batch_size", "lr", "optimizer")}
     settings["roll_deg"] = train.get("roll_deg", 0.0)
     steps = sorted({run.trained_steps() or run.train["steps"] for run in runs})
     settings["steps"] = " / ".join(str(s) for s in steps)

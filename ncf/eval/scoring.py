@@ -99,17 +99,20 @@ class Scores:
 
     def recall(self, err: str, where: Callable[[GTInstance], bool] = lambda g: True) -> float:
         """Mean recall over the thresholds of ``err`` for the instances where ``where`` holds."""
-        thresholds = range(len(self.matched[err]))
-        return float(np.mean([self.recall_at(err, k, where) for k in thresholds]))
+        chosen = self._chosen(where)
+        if not chosen:
+            return 0.0
+        return float(np.mean([len(m & chosen) / len(chosen) for m in self.matched[err]]))
 
     def recall_at(self, err: str, k: int, where: Callable[[GTInstance], bool] = lambda g: True
                   ) -> float:  # fmt: skip
         """Recall at the ``k``-th threshold of ``err`` alone (MSSD, k = 1: e < 0.1 d), over the
         instances where ``where`` holds (0 if none)."""
-        chosen = [(g.scene_id, g.im_id, g.gt_id) for g in self.instances if where(g)]
-        if not chosen:
-            return 0.0
-        return len(self.matched[err][k].intersection(chosen)) / len(chosen)
+        chosen = self._chosen(where)
+        return len(self.matched[err][k] & chosen) / len(chosen) if chosen else 0.0
+
+    def _chosen(self, where: Callable[[GTInstance], bool]) -> set[tuple[int, int, int]]:
+        return {(g.scene_id, g.im_id, g.gt_id) for g in self.instances if where(g)}
 
 
 def score(
