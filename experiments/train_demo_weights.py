@@ -1,7 +1,9 @@
 """Trains the demo's models with the recipe (``DemoRecipe`` in ``ncf/app/demo.py``: one zoom-mode
 run per pose method and built-in object — ``pebble_ncf``, ``pebble_bl-full``, ``pebble_bl-visib``,
 ``box_ncf``, ... with the same budget — and the detector of the four objects) into
-outputs/final/, and copies the finished ones into ncf/weights/. Resumable: rerun to go on.
+outputs/final/, and copies the finished ones into ncf/weights/, whose weights it stores in float16
+(half the bytes: the 13 runs fit 20 MB; each weight rounded to 11 significant bits). Resumable:
+rerun to go on.
 
     experiments/demo_data.sh                                  # the training data (once)
     OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py pebble_ncf detector &
@@ -20,7 +22,7 @@ import shutil
 from pathlib import Path
 
 from ncf.app.demo import train_models, training_configs
-from ncf.runs import Run
+from ncf.runs import Run, is_run_folder, store_weights_in_float16
 
 DATA = Path("outputs/demo_training/data")
 RUNS = Path("outputs/final")
@@ -67,6 +69,9 @@ def main() -> None:
         print()
     for name in args.names:
         copy(name)
+    for run in sorted(WEIGHTS.iterdir()):
+        if is_run_folder(run) and (saved := store_weights_in_float16(run)):
+            print(f"{run}: weights stored in float16 ({saved / 1e6:.1f} MB less)")
 
 
 if __name__ == "__main__":

@@ -114,3 +114,44 @@ def test_a_config_with_a_field_of_the_wrong_type_is_refused(tiny_run, tmp_path):
     (run / "config.json").write_text(json.dumps(content))
     with pytest.raises(DataError, match="objects"):
         Run.read(run)
+
+
+def test_weights_stored_in_float16_load_as_the_same_network_to_rounding(tiny_run, tmp_path):
+    import torch
+    from safetensors.torch import load_file, save_file
+
+    from ncf.methods.registry import method_of
+    from ncf.runs import WEIGHTS, load_weights, store_weights_in_float16
+
+    run = Run.read(shutil.copytree(tiny_run, tmp_path / "run"))
+    before = run.weights()
+    assert store_weights_in_float16(run.path) == 2 * sum(
+        v.numel() for v in before.values() if v.dtype == torch.float32
+    )
+    after = run.weights()
+    assert run.trained_steps() == 20  # the metadata kept
+    for key, value in before.items():
+        expected = torch.float16 if value.dtype == torch.float32 else value.dtype
+        assert after[key].dtype == expected, key
+        torch.testing.assert_close(after[key].float(), value.float(), rtol=2**-11, atol=2**-25)
+    assert store_weights_in_float16(run.path) == 0  # already stored so
+
+    method = method_of(run.method, run.model)
+    models = [method.network(run.model, 1) for _ in range(2)]
+    for model, weights in zip(models, (before, after), strict=True):
+        load_weights(model, weights, run.path / WEIGHTS)
+        model.eval()
+    assert all(p.dtype == torch.float32 for p in models[1].parameters())
+    width, height = run.model.image_size
+    image = torch.rand(1, 3, height, width) * 2 - 1
+    points = torch.rand(1, 64, 3) * torch.tensor([40.0, 40, 100]) + torch.tensor([-20.0, -20, 350])
+    with torch.no_grad():
+        fp32, fp16 = (model(image, points)[-1] for model in models)
+    assert not torch.equal(fp32.coords, fp16.coords)  # the rounding is there ...
+    for a, b in ((fp32.coords, fp16.coords), (fp32.sdf, fp16.sdf)):  # ... and small
+        torch.testing.assert_close(b, a, rtol=0, atol=0.01 * a.abs().max().item())
+
+    huge = {**load_file(run.path / WEIGHTS), "huge": torch.full((2,), 1e5)}
+    save_file(huge, run.path / WEIGHTS)
+    store_weights_in_float16(run.path)
+    assert load_file(run.path / WEIGHTS)["huge"].dtype == torch.float32  # beyond ±65504
