@@ -281,12 +281,12 @@ FLOAT16_MAX = float(torch.finfo(torch.float16).max)
 
 
 def store_weights_in_float16(path: str | Path) -> int:
-    """Rewrites RUN/weights.safetensors with its float32 tensors as float16 (half the bytes;
-    each value rounded to 11 significant bits: a relative change ≤ 2⁻¹¹, an absolute one
-    ≤ 2⁻²⁵ below float16's normal range, 6.1·10⁻⁵), atomically, keeping its metadata. Inference loads them into the model's float32 parameters as before, so the
-    field changes by that rounding only. A tensor float16 cannot hold (a value beyond ±65504)
-    stays float32, as do integer tensors. Returns the bytes saved (0 for a file already
-    stored so)."""
+    """Rewrites RUN/weights.safetensors with its float32 tensors as float16, atomically,
+    keeping its metadata: half the bytes, each value rounded to 11 significant bits (a relative
+    change ≤ 2⁻¹¹; an absolute one ≤ 2⁻²⁵ below float16's normal range, 6.1·10⁻⁵). Inference
+    loads them into the model's float32 parameters as before, so the field changes by that
+    rounding only. A tensor float16 cannot hold (a value beyond ±65504) stays float32, as do
+    integer tensors. Returns the bytes saved (0 for a file already stored so)."""
     file = Path(path) / WEIGHTS
     weights = _load_safetensors(file, "weights")
     with safe_open(str(file), "pt") as f:
