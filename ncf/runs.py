@@ -255,7 +255,10 @@ other settings as if they were this run's."""
 def check_resume(path: str | Path, train: dict[str, Any]) -> None:
     """DataError naming the first setting of RUN/config.json's training config that ``train``
     (a ``TrainConfig`` as a dict) changes, beyond :data:`RESUMABLE_CHANGES`. A setting only
-    one of the two has (from another version of ncf) is not compared."""
+    one of the two has (from another version of ncf) is not compared; a folder without a
+    training state (a new run) has nothing to check."""
+    if not (Path(path) / STATE).is_file():
+        return
     stored = Run.read(path).train
     asked = json.loads(json.dumps(train))  # tuples → lists, as stored
 

@@ -28,7 +28,7 @@ from ncf.inference.zoom import sphere_box_ratio
 from ncf.methods.base import Method, Targets, resolve_precision
 from ncf.methods.registry import method_of, resolve_device
 from ncf.models.losses import LossTerms
-from ncf.runs import STATE, Run, RunObject, check_resume, read_csv, vertices_digest
+from ncf.runs import Run, RunObject, check_resume, read_csv, vertices_digest
 from ncf.training.validation import validate
 
 
@@ -149,7 +149,7 @@ def train(
     rank = int(os.environ.get("RANK", "0"))
     device = resolve_device(cfg.device)
     cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, device))
-    if resume and (Path(cfg.out) / STATE).is_file():
+    if resume:
         check_resume(cfg.out, dataclasses.asdict(cfg))
     if world > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
