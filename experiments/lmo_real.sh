@@ -24,14 +24,19 @@ synth val_synth 100 31
 common=(--dataset "$data" --split train_synth --obj-ids $ids --optimizer adam --lr 1e-3
         --schedule cosine --precision auto --batch-size 16 --val-split val_synth --log-every 50
         --resume)
-for method in ncf bl-full; do
-    .venv/bin/ncf train "${common[@]}" --method $method --preset zoom --out "$out/$method" \
+# train_pose METHOD: one zoom-mode pose run of the recipe.
+train_pose() {
+    .venv/bin/ncf train "${common[@]}" --method "$1" --preset zoom --out "$out/$1" \
         --steps "$steps" --warmup-steps 500 --roll-deg 180 --jitter-scale 0.25 --val-every 1250 \
         --val-examples 48 --val-poses 48 --checkpoint-every 625
-done
+}
+# NCF, then the detector, so that NCF from the image alone can be measured
+# (experiments/lmo_checkpoint.sh) while BL-full, the longest run, trains.
+train_pose ncf
 .venv/bin/ncf train "${common[@]}" --method detector --preset detector --out "$out/detector" \
     --steps "$detector_steps" --warmup-steps 300 --val-every 500 --val-examples 64 \
     --checkpoint-every 250
+train_pose bl-full
 .venv/bin/ncf detect --run "$out/detector" --dataset "$lmo" --split test \
     --out "$out/detector_lmo-test.json"
 .venv/bin/ncf evaluate --dataset "$lmo" --detections "$out/detector_lmo-test.json" --out "$out/eval"
