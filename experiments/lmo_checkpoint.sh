@@ -35,10 +35,13 @@ print(Run.read(sys.argv[1]).trained_steps())" "$run")
     fi
     echo "$step $copy"
 }
-read -r step pose_run < <(snapshot "$method")
+# (an assignment, so that set -e stops the script when a snapshot fails)
+taken=$(snapshot "$method")
+read -r step pose_run <<< "$taken"
 boxes=("gtboxes$step" --detections gt)
 if [ -f "$out/detector/weights.safetensors" ]; then
-    read -r detector_step detector_run < <(snapshot detector)
+    taken=$(snapshot detector)
+    read -r detector_step detector_run <<< "$taken"
     boxes+=("det$detector_step-$step" --run "$detector_run")
 fi
 # estimate_and_evaluate NAME BOX_OPTIONS...: on the real images and on test_synth.
