@@ -6,21 +6,15 @@
 # copied first (outputs/lmo_real/snapshots/RUN-STEP), so the estimate reads one checkpoint even
 # if the training rewrites its weights meanwhile. One core, ~3 min per estimate set for NCF.
 #   LMO=path/to/lmo experiments/lmo_checkpoint.sh [METHOD]        (default ncf)
-# → outputs/lmo_real/snapshots/eval/<method>{gtboxes,det<D>-}<step>_{lmo-test,lmosynth-test-synth}/
+# → outputs/lmo_real/snapshots/eval/<method>{gtboxes,det<D>-}<step>_{lmo-test,lmosynth-test-synth}
 set -euo pipefail
-lmo=${LMO:-../shared/data/lmo}
+source "$(dirname "$0")/lmo_common.sh"
 method=${1:-ncf}
-out=outputs/lmo_real
-[ -d "$lmo/test" ] || { echo "error: $lmo/test not found (set LMO=)" >&2; exit 2; }
 [ -f "$out/$method/weights.safetensors" ] || {
     echo "error: $out/$method/weights.safetensors not found (run experiments/lmo_real.sh first)" >&2
     exit 2
 }
-export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
-# test_synth: the same split (same seed) that lmo_real.sh renders at its end.
-.venv/bin/ncf synth --models "$lmo/models" --obj-ids 1,5,6,8,9,10,11,12 --out "$out/data" \
-    --split test_synth --num-images 100 --seed 32 --depth-range 346,1500 \
-    --azimuth-range 0,6.283185307179586 --elevation-range 0,1.5707963267948966 > /dev/null
+WORKERS=${WORKERS:-1} synth_test > /dev/null
 # snapshot NAME: copies outputs/lmo_real/NAME as it is now; prints "STEP PATH".
 snapshot() {
     local run=$out/$1 step
@@ -35,30 +29,21 @@ print(Run.read(sys.argv[1]).trained_steps())" "$run")
     fi
     echo "$step $copy"
 }
-# (an assignment, so that set -e stops the script when a snapshot fails)
+# score NAME BOX_OPTIONS...: the snapshot on the real images and on test_synth.
+score() {
+    local name=${method//-/}$1
+    shift
+    estimate_and_evaluate "$out/snapshots/eval" "$lmo" test \
+        "$out/snapshots/${name}_lmo-test.csv" --run "$pose_run" "$@"
+    estimate_and_evaluate "$out/snapshots/eval" "$data" test_synth \
+        "$out/snapshots/${name}_lmosynth-test-synth.csv" --run "$pose_run" "$@"
+}
+# (assignments, so that set -e stops the script when a snapshot fails)
 taken=$(snapshot "$method")
 read -r step pose_run <<< "$taken"
-boxes=("gtboxes$step" --detections gt)
+score "gtboxes$step" --detections gt
 if [ -f "$out/detector/weights.safetensors" ]; then
     taken=$(snapshot detector)
     read -r detector_step detector_run <<< "$taken"
-    boxes+=("det$detector_step-$step" --run "$detector_run")
+    score "det$detector_step-$step" --run "$detector_run"
 fi
-# estimate_and_evaluate NAME BOX_OPTIONS...: on the real images and on test_synth.
-estimate_and_evaluate() {
-    local name=${method//-/}$1
-    shift
-    for dataset in real synth; do
-        if [ $dataset = real ]; then
-            root=$lmo split=test csv=$out/snapshots/${name}_lmo-test.csv
-        else
-            root=$out/data split=test_synth csv=$out/snapshots/${name}_lmosynth-test-synth.csv
-        fi
-        .venv/bin/ncf estimate --run "$pose_run" "$@" --dataset "$root" --split $split \
-            --out "$csv" --levels 1 --precision auto
-        .venv/bin/ncf evaluate --dataset "$root" --results "$csv" --errors mssd,mspd \
-            --out "$out/snapshots/eval"
-    done
-}
-estimate_and_evaluate "${boxes[@]:0:3}"
-[ ${#boxes[@]} -eq 3 ] || estimate_and_evaluate "${boxes[@]:3}"

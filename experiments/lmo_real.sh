@@ -6,19 +6,9 @@
 # GT boxes (an oracle). Resumable: rerun to go on; each stage runs on one core.
 #   LMO=path/to/lmo experiments/lmo_real.sh [NCF_STEPS] [DETECTOR_STEPS]   (default 20000, 6000)
 set -euo pipefail
-lmo=${LMO:-../shared/data/lmo}
+source "$(dirname "$0")/lmo_common.sh"
 steps=${1:-20000}
 detector_steps=${2:-6000}
-out=outputs/lmo_real
-data=$out/data
-ids=1,5,6,8,9,10,11,12
-[ -d "$lmo/models" ] || { echo "error: $lmo/models not found (set LMO=)" >&2; exit 2; }
-export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
-synth() {
-    .venv/bin/ncf synth --models "$lmo/models" --obj-ids $ids --out "$data" --split "$1" \
-        --num-images "$2" --seed "$3" --depth-range 346,1500 --azimuth-range 0,6.283185307179586 \
-        --elevation-range 0,1.5707963267948966 --workers "${WORKERS:-2}"
-}
 synth train_synth 6000 30
 synth val_synth 100 31
 common=(--dataset "$data" --split train_synth --obj-ids $ids --optimizer adam --lr 1e-3
@@ -40,23 +30,16 @@ train_pose bl-full
 .venv/bin/ncf detect --run "$out/detector" --dataset "$lmo" --split test \
     --out "$out/detector_lmo-test.json"
 .venv/bin/ncf evaluate --dataset "$lmo" --detections "$out/detector_lmo-test.json" --out "$out/eval"
-# estimate_and_evaluate DATASET SPLIT RESULTS_CSV RUN_OPTIONS...: MSSD + MSPD (no depth needed)
-estimate_and_evaluate() {
-    local dataset=$1 split=$2 csv=$3
-    shift 3
-    .venv/bin/ncf estimate "$@" --dataset "$dataset" --split "$split" --out "$csv" --levels 1 \
-        --precision auto
-    .venv/bin/ncf evaluate --dataset "$dataset" --results "$csv" --errors mssd,mspd --out "$out/eval"
-}
 for method in ncf bl-full; do
-    estimate_and_evaluate "$lmo" test "$out/${method//-/}_lmo-test.csv" \
+    estimate_and_evaluate "$out/eval" "$lmo" test "$out/${method//-/}_lmo-test.csv" \
         --run "$out/$method" --run "$out/detector"
 done
-estimate_and_evaluate "$lmo" test "$out/ncfgtboxes_lmo-test.csv" --run "$out/ncf" --detections gt
+estimate_and_evaluate "$out/eval" "$lmo" test "$out/ncfgtboxes_lmo-test.csv" --run "$out/ncf" \
+    --detections gt
 # The synthetic-to-real gap: the same models on held-out renders of the same distribution.
-synth test_synth 100 32
+synth_test
 for method in ncf bl-full; do
-    estimate_and_evaluate "$data" test_synth "$out/${method//-/}_lmosynth-test-synth.csv" \
-        --run "$out/$method" --run "$out/detector"
+    estimate_and_evaluate "$out/eval" "$data" test_synth \
+        "$out/${method//-/}_lmosynth-test-synth.csv" --run "$out/$method" --run "$out/detector"
 done
 for f in "$out"/eval/*/per_object.md; do echo "== $f"; cat "$f"; done
