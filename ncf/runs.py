@@ -252,6 +252,16 @@ machine it runs on and how it reports. Any other change would go on from weights
 other settings as if they were this run's."""
 
 
+def checkpoint_step(path: str | Path) -> int | None:
+    """The step of the training state in run folder ``path``, None without a readable one
+    (resuming reports why)."""
+    try:
+        with safe_open(str(Path(path) / STATE), "pt") as f:
+            return int(f.get_tensor("step"))
+    except Exception:  # a missing or foreign file
+        return None
+
+
 def check_resume(path: str | Path, train: dict[str, Any]) -> None:
     """DataError naming the first setting of RUN/config.json's training config that ``train``
     (a ``TrainConfig`` as a dict) changes, beyond :data:`RESUMABLE_CHANGES`. A setting only

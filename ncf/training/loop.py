@@ -28,7 +28,7 @@ from ncf.inference.zoom import sphere_box_ratio
 from ncf.methods.base import Method, Targets, resolve_precision
 from ncf.methods.registry import method_of, resolve_device
 from ncf.models.losses import LossTerms
-from ncf.runs import Run, RunObject, check_resume, read_csv, vertices_digest
+from ncf.runs import Run, RunObject, check_resume, checkpoint_step, read_csv, vertices_digest
 from ncf.training.validation import validate
 
 
@@ -151,6 +151,8 @@ def train(
     cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, device))
     if resume:
         check_resume(cfg.out, dataclasses.asdict(cfg))
+        if cfg.epochs is None and (checkpoint_step(cfg.out) or 0) >= cfg.steps:
+            return []  # finished: return before preparing data (a zoom cache takes minutes)
     if world > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     model_cfg = preset(cfg.preset)

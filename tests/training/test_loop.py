@@ -36,6 +36,25 @@ def test_resume_gives_the_same_losses_as_an_uninterrupted_run(toy_root, tmp_path
     assert (tmp_path / "b" / "config.json").is_file()
 
 
+def test_resuming_a_finished_run_prepares_no_data_and_changes_nothing(
+    toy_root, tmp_path, monkeypatch
+):  # fmt: skip
+    """A resumed stage of a pipeline that already trained its steps must not rebuild its data
+    (the zoom cache of LM-O takes 14 min) or rewrite the run; more --steps still train."""
+    import ncf.training.loop as loop
+    from ncf.runs import checkpoint_step
+
+    assert checkpoint_step(tmp_path) is None
+    train(config(toy_root, tmp_path, steps=3))
+    assert checkpoint_step(tmp_path) == 3
+    files = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    with monkeypatch.context() as patch:
+        patch.setattr(loop, "method_of", lambda *a: pytest.fail("prepared a finished run's data"))
+        assert train(config(toy_root, tmp_path, steps=3), resume=True) == []
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == files
+    assert [log.step for log in train(config(toy_root, tmp_path, steps=4), resume=True)] == [4]
+
+
 def append_lost_rows(path, steps):
     """Rows a run logged after its last checkpoint before it was killed (every value 999)."""
     header = open(path).readline().strip().split(",")
