@@ -7,6 +7,7 @@
 # if the training rewrites its weights meanwhile. One core, ~3 min per estimate set for NCF.
 #   LMO=path/to/lmo experiments/lmo_checkpoint.sh [METHOD]        (default ncf)
 # → outputs/lmo_real/snapshots/eval/<method>{gtboxes,det<D>-}<step>_{lmo-test,lmosynth-test-synth}
+#   and the detector's box recall: .../eval/detector<D>_{lmo-test,lmosynth-test-synth}
 set -euo pipefail
 source "$(dirname "$0")/lmo_common.sh"
 method=${1:-ncf}
@@ -42,8 +43,19 @@ score() {
 taken=$(snapshot "$method")
 read -r step pose_run <<< "$taken"
 score "gtboxes$step" --detections gt
+# detect NAME DATASET SPLIT TARGETS: the detector snapshot's box recall (IoU >= 0.5) on a split.
+detect() {
+    local name=$1 dataset=$2 split=$3 targets=$4
+    .venv/bin/ncf detect --run "$detector_run" --dataset "$dataset" --split "$split" \
+        --out "$out/snapshots/$name.json"
+    .venv/bin/ncf evaluate --dataset "$dataset" --split "$split" --targets "$targets" \
+        --detections "$out/snapshots/$name.json" --out "$out/snapshots/eval/$name"
+}
 if [ -f "$out/detector/weights.safetensors" ]; then
     taken=$(snapshot detector)
     read -r detector_step detector_run <<< "$taken"
+    detect "detector$detector_step"_lmo-test "$lmo" test "$lmo/test_targets_bop19.json"
+    detect "detector$detector_step"_lmosynth-test-synth "$data" test_synth \
+        "$data/test_synth_targets_bop19.json"
     score "det$detector_step-$step" --run "$detector_run"
 fi
