@@ -43,13 +43,10 @@ score() {
 taken=$(snapshot "$method")
 read -r step pose_run <<< "$taken"
 score "gtboxes$step" --detections gt
-# detect NAME DATASET SPLIT TARGETS: the detector snapshot's box recall (IoU >= 0.5) on a split.
+# detect NAME DATASET SPLIT TARGETS: the detector snapshot's box recall on a split.
 detect() {
-    local name=$1 dataset=$2 split=$3 targets=$4
-    .venv/bin/ncf detect --run "$detector_run" --dataset "$dataset" --split "$split" \
-        --out "$out/snapshots/$name.json"
-    .venv/bin/ncf evaluate --dataset "$dataset" --split "$split" --targets "$targets" \
-        --detections "$out/snapshots/$name.json" --out "$out/snapshots/eval/$name"
+    detect_and_evaluate "$detector_run" "$out/snapshots/$1.json" "$2" "$3" "$4" \
+        "$out/snapshots/eval/$1"
 }
 if [ -f "$out/detector/weights.safetensors" ]; then
     taken=$(snapshot detector)

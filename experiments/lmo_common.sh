@@ -28,3 +28,11 @@ estimate_and_evaluate() {
     .venv/bin/ncf evaluate --dataset "$dataset" --results "$csv" --errors mssd,mspd \
         --out "$eval_dir"
 }
+# detect_and_evaluate DETECTOR_RUN DETECTIONS_JSON DATASET SPLIT TARGETS EVAL_DIR: the
+# detector's boxes on a split and their recall (IoU >= 0.5).
+detect_and_evaluate() {
+    local run=$1 json=$2 dataset=$3 split=$4 targets=$5 eval_dir=$6
+    .venv/bin/ncf detect --run "$run" --dataset "$dataset" --split "$split" --out "$json"
+    .venv/bin/ncf evaluate --dataset "$dataset" --split "$split" --targets "$targets" \
+        --detections "$json" --out "$eval_dir"
+}

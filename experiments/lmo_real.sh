@@ -27,9 +27,8 @@ train_pose ncf
     --steps "$detector_steps" --warmup-steps 300 --val-every 500 --val-examples 64 \
     --checkpoint-every 250
 train_pose bl-full
-.venv/bin/ncf detect --run "$out/detector" --dataset "$lmo" --split test \
-    --out "$out/detector_lmo-test.json"
-.venv/bin/ncf evaluate --dataset "$lmo" --detections "$out/detector_lmo-test.json" --out "$out/eval"
+detect_and_evaluate "$out/detector" "$out/detector_lmo-test.json" "$lmo" test \
+    "$lmo/test_targets_bop19.json" "$out/eval"
 for method in ncf bl-full; do
     estimate_and_evaluate "$out/eval" "$lmo" test "$out/${method//-/}_lmo-test.csv" \
         --run "$out/$method" --run "$out/detector"
