@@ -2,8 +2,9 @@
 run per pose method and built-in object — ``pebble_ncf``, ``pebble_bl-full``, ``pebble_bl-visib``,
 ``box_ncf``, ... with the same budget — and the detector of the four objects) into
 outputs/final/, and copies the finished ones into ncf/weights/, whose weights it stores in float16
-(half the bytes: the 13 runs fit 20 MB; each weight rounded to 11 significant bits). Resumable:
-rerun to go on.
+(half the bytes; each weight rounded to 11 significant bits) and whose runs share one models
+folder, ncf/weights/objects/ (each built-in model once, not once per run): the 13 runs fit 20 MB.
+Resumable: rerun to go on.
 
     experiments/demo_data.sh                                  # the training data (once)
     OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py pebble_ncf detector &
@@ -27,6 +28,8 @@ from ncf.runs import Run, is_run_folder, store_weights_in_float16
 DATA = Path("outputs/demo_training/data")
 RUNS = Path("outputs/final")
 WEIGHTS = Path("ncf/weights")
+SHARED_MODELS = WEIGHTS / "objects"
+BUDGET_BYTES = 20_000_000
 SHIPPED = ("config.json", "weights.safetensors", "val.csv", "log.csv")
 
 
@@ -70,8 +73,15 @@ def main() -> None:
     for name in args.names:
         copy(name)
     for run in sorted(WEIGHTS.iterdir()):
-        if is_run_folder(run) and (saved := store_weights_in_float16(run)):
+        if not is_run_folder(run):
+            continue
+        Run.read(run).share_models(SHARED_MODELS)
+        if saved := store_weights_in_float16(run):
             print(f"{run}: weights stored in float16 ({saved / 1e6:.1f} MB less)")
+    total = sum(f.stat().st_size for f in WEIGHTS.rglob("*") if f.is_file())
+    print(f"{WEIGHTS}: {total / 1e6:.1f} MB of {BUDGET_BYTES / 1e6:.0f} MB")
+    if total > BUDGET_BYTES:
+        raise SystemExit(f"error: {WEIGHTS} holds {total / 1e6:.1f} MB, over the budget")
 
 
 if __name__ == "__main__":

@@ -10,16 +10,19 @@
                            the training models) and models_info.json (diameter, symmetries)
 
 A run folder is self-contained: copied to another machine, it estimates, draws overlays and
-resumes training without its training dataset. Weights and state are safetensors: loading never
-unpickles anything. This module is the only one that knows the layout.
+resumes training without its training dataset. Runs kept side by side may instead share one
+models folder (:meth:`Run.share_models`; config.json's ``models`` names it relative to the run),
+as the shipped weights do, which then hold each model once. Weights and state are
+safetensors: loading never unpickles anything. This module is the only one that knows the layout.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -82,6 +85,9 @@ class Run:
     train: dict[str, Any]
     """The resolved training config (``TrainConfig`` as a dict)."""
     objects: dict[int, RunObject]
+    models: str = OBJECTS
+    """The run's BOP models folder, relative to the run folder: its own ``objects`` or, after
+    :meth:`share_models`, one shared with runs beside it (e.g. ``../objects``)."""
 
     # -- reading ------------------------------------------------------------------------------
 
@@ -122,18 +128,30 @@ class Run:
             raise DataError(config, field, f"not a run config ({error!r})") from None
         if not objects:
             raise DataError(config, "objects", "empty")
-        return cls(path, method, model, train, objects)
+        models = content.get("models", OBJECTS)
+        if not isinstance(models, str) or not models or Path(models).is_absolute():
+            raise DataError(config, "models", f"{models!r} is not a path relative to the run")
+        return cls(path, method, model, train, objects, models)
 
     @property
     def obj_ids(self) -> tuple[int, ...]:
         return tuple(sorted(self.objects))
 
+    @property
+    def models_folder(self) -> Path:
+        return self.path / self.models
+
     def models_info(self) -> dict[int, ModelInfo]:
         """The run's objects' models_info (diameter, bounding box, symmetries)."""
-        return load_models_info(self.path / OBJECTS / "models_info.json")
+        infos = load_models_info(self.models_folder / "models_info.json")
+        missing = sorted(set(self.objects) - set(infos))
+        if missing:
+            raise DataError(self.models_folder / "models_info.json", None,
+                            f"no entry for obj_id {missing[0]} of the run")  # fmt: skip
+        return {obj_id: infos[obj_id] for obj_id in self.obj_ids}
 
     def model_path(self, obj_id: int) -> Path:
-        return self.path / OBJECTS / model_filename(obj_id)
+        return self.models_folder / model_filename(obj_id)
 
     def load_model(self, obj_id: int) -> Mesh:
         """The training model of ``obj_id`` (a copy kept in the run)."""
@@ -187,7 +205,42 @@ class Run:
             "train": self.train,
             "objects": {str(k): asdict(v) for k, v in sorted(self.objects.items())},
         }
+        if self.models != OBJECTS:
+            content["models"] = self.models
         write_text(self.path / CONFIG, json.dumps(content, indent=1, sort_keys=True))
+
+    def share_models(self, folder: str | Path) -> Run:
+        """Moves the run's models (each file of its models folder, models_info.json's entries
+        merged) into the BOP models folder ``folder``, which runs beside it may share, and
+        points config.json there; returns the run as it now reads. A file or models_info
+        entry ``folder`` already holds must be identical (DataError naming it otherwise), so
+        runs trained on different versions of a model never share one. Nothing is changed
+        before every check has passed."""
+        folder, own = Path(folder), self.models_folder
+        if folder.resolve() == own.resolve():
+            return self
+        infos = load_models_info(own / "models_info.json")
+        shared_info = folder / "models_info.json"
+        shared = load_models_info(shared_info) if shared_info.is_file() else {}
+        for obj_id, info in infos.items():
+            if obj_id in shared and shared[obj_id].to_json() != info.to_json():
+                raise DataError(shared_info, f'"{obj_id}"', f"differs from {own}'s entry")
+        files = sorted(p for p in own.iterdir() if p.is_file() and p.name != "models_info.json")
+        for file in files:
+            there = folder / file.name
+            if there.exists() and there.read_bytes() != file.read_bytes():
+                raise DataError(there, None, f"differs from {file}: not the run's model")
+        folder.mkdir(parents=True, exist_ok=True)
+        for file in files:
+            if not (folder / file.name).exists():
+                with atomic_path(folder / file.name) as tmp:
+                    shutil.copyfile(file, tmp)
+        save_models_info(shared_info, shared | infos)
+        moved = replace(self, models=Path(os.path.relpath(folder, self.path)).as_posix())
+        moved.write_config()
+        if own.resolve() == (self.path / OBJECTS).resolve():
+            shutil.rmtree(own)
+        return moved
 
     def save_checkpoint(self, model: torch.nn.Module, optimizer, step: int) -> None:
         """state.safetensors (step, model and optimizer tensors: all that resuming needs, in

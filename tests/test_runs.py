@@ -155,3 +155,52 @@ def test_weights_stored_in_float16_load_as_the_same_network_to_rounding(tiny_run
     save_file(huge, run.path / WEIGHTS)
     store_weights_in_float16(run.path)
     assert load_file(run.path / WEIGHTS)["huge"].dtype == torch.float32  # beyond ±65504
+
+
+def test_runs_sharing_one_models_folder_read_and_estimate_as_before(moved, tiny_baseline_run,
+                                                                   tmp_path):  # fmt: skip
+    from ncf.runs import vertices_digest
+
+    run, image = moved
+    other = shutil.copytree(tiny_baseline_run, tmp_path / "other")
+    before = Run.read(run)
+    info, vertices = before.models_info(), before.load_model(1).vertices
+    shared = tmp_path / "models"
+    for path in (run, other):
+        moved_run = Run.read(path).share_models(shared)
+        assert not (path / "objects").exists()
+        assert moved_run == Run.read(path) and Run.read(path).models == "../models"
+    assert sorted(p.name for p in shared.iterdir()) == ["models_info.json", "obj_000001.ply"]
+    for path in (run, other):
+        after = Run.read(path)
+        assert after.models_info()[1].to_json() == info[1].to_json()
+        np.testing.assert_array_equal(after.load_model(1).vertices, vertices)
+        assert vertices_digest(after.load_model(1)) == after.objects[1].digest
+    args = ["estimate", "--run", str(run), "--image", str(image), "--K", "300,300,160,120",
+            "--json", str(tmp_path / "p.json")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "p.json").read_text())["obj_id"] == 1
+
+
+def test_a_run_is_not_pointed_at_a_models_folder_with_another_model(tiny_run, tmp_path):
+    run = shutil.copytree(tiny_run, tmp_path / "run")
+    shared = tmp_path / "models"
+    shared.mkdir()
+    (shared / "obj_000001.ply").write_bytes(b"another model")
+    config = (run / "config.json").read_bytes()
+    with pytest.raises(DataError, match=r"obj_000001\.ply: differs"):
+        Run.read(run).share_models(shared)
+    assert (run / "config.json").read_bytes() == config  # nothing changed
+    assert (run / "objects" / "obj_000001.ply").is_file()
+    assert sorted(p.name for p in shared.iterdir()) == ["obj_000001.ply"]
+
+
+@pytest.mark.parametrize("models", ["/abs/objects", "", 3])
+def test_a_models_folder_that_is_not_a_relative_path_is_refused(tiny_run, tmp_path, models):
+    run = shutil.copytree(tiny_run, tmp_path / "run")
+    content = json.loads((run / "config.json").read_text())
+    content["models"] = models
+    (run / "config.json").write_text(json.dumps(content))
+    with pytest.raises(DataError, match=r"config\.json: models"):
+        Run.read(run)

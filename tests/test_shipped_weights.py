@@ -1,0 +1,23 @@
+"""The weights in ncf/weights: runs that read, whose shared models are the ones they were trained
+on, within the package's size budget."""
+
+from ncf.app.demo import WEIGHTS, find_runs
+from ncf.runs import vertices_digest
+
+BUDGET_BYTES = 20_000_000
+
+
+def test_every_shipped_run_reads_its_own_models_from_the_shared_folder():
+    runs = [run for found in find_runs(WEIGHTS).values() for run in found]
+    assert {run.method for run in runs} >= {"ncf", "bl-full", "bl-visib", "detector"}
+    for run in runs:
+        assert run.models == "../objects" and not (run.path / "objects").exists(), run.path
+        infos = run.models_info()
+        for obj_id, obj in run.objects.items():
+            assert vertices_digest(run.load_model(obj_id)) == obj.digest, (run.path, obj_id)
+            assert infos[obj_id].diameter > 0
+
+
+def test_the_shipped_weights_fit_the_budget():
+    total = sum(f.stat().st_size for f in WEIGHTS.rglob("*") if f.is_file())
+    assert total <= BUDGET_BYTES
