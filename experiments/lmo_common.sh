@@ -29,10 +29,12 @@ estimate_and_evaluate() {
         --out "$eval_dir"
 }
 # detect_and_evaluate DETECTOR_RUN DETECTIONS_JSON DATASET SPLIT TARGETS EVAL_DIR: the
-# detector's boxes on a split and their recall (IoU >= 0.5).
+# detector's boxes on a split, every peak (--threshold 0), and their recall (IoU >= 0.5) of the
+# best inst_count per target object: the boxes the pose estimates of the targets look through.
 detect_and_evaluate() {
     local run=$1 json=$2 dataset=$3 split=$4 targets=$5 eval_dir=$6
-    .venv/bin/ncf detect --run "$run" --dataset "$dataset" --split "$split" --out "$json"
+    .venv/bin/ncf detect --run "$run" --dataset "$dataset" --split "$split" --out "$json" \
+        --threshold 0
     .venv/bin/ncf evaluate --dataset "$dataset" --split "$split" --targets "$targets" \
         --detections "$json" --out "$eval_dir"
 }

@@ -141,7 +141,8 @@ SaveCorrespondences = Annotated[Path | None, typer.Option(
     help="Folder for correspondences (for `ncf analyze`).")]  # fmt: skip
 Strict = Annotated[bool, typer.Option(help="Refuse a dataset whose models differ from the runs'.")]
 Threshold = Annotated[float | None, typer.Option(
-    help="Heatmap peaks below this are no detections (default: the run's).")]  # fmt: skip
+    help="Heatmap peaks scoring below this (0 to 1) are no detections; 0: every peak, at most "
+         "max_per_object per object (default: the run's).")]  # fmt: skip
 
 
 def _print_version(value: bool) -> None:

@@ -12,7 +12,7 @@ from typing import Annotated
 import typer
 
 from ncf.app import arguments as arg
-from ncf.app.options import build, config_options, with_options
+from ncf.app.options import build, check_number, config_options, with_options
 from ncf.app.progress import Progress
 from ncf.config import Device, InferenceConfig, TrainConfig
 from ncf.synth.scene import SynthConfig
@@ -268,6 +268,8 @@ def detect_command(
 
     if (dataset is None) == (image is None):
         raise arg.fail("give --dataset (a split) or --image")
+    if threshold is not None:
+        check_number("detection_threshold", threshold, "--threshold")
     config = build(InferenceConfig, {"detection_threshold": threshold})
     with Progress("detect", "image") as bar:
         count, images = commands.detect(run, out, dataset, split, image, device, bar.update,

@@ -258,9 +258,13 @@ def run_demo(
     _, detector = load_runs(detector_paths) if detector_paths else ({}, None)
     if detector is not None:
         from ncf.app.commands import detect
+        from ncf.config import InferenceConfig
+        from ncf.methods.detector import TARGETED_THRESHOLD
 
+        # the boxes the pose rows look through: every peak, the best inst_count per target
         boxes = out / "detections" / f"detector_demo-{split}.json"
-        detect(detector.run.path, boxes, data, split, None)
+        detect(detector.run.path, boxes, data, split, None,
+               config=InferenceConfig(detection_threshold=TARGETED_THRESHOLD))  # fmt: skip
         summary = evaluate_detections_to_folder(data, boxes, out / "eval" / "detector", split,
                                                 targets)  # fmt: skip
         say("   " + summary.replace("\n", "\n   "))

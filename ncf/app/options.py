@@ -41,9 +41,9 @@ POSITIVE = {"lr", "step_mm", "threshold_mm", "threshold_px", "epochs", "per_view
 MAXIMUM: dict[str, float] = {
     "roll_deg": 180.0, "levels": 4, "jitter_scale": 0.9, "occluded_share": 1.0,
     "partial_view_share": 1.0, "ground_plane_share": 1.0, "photo_share": 1.0, "blur_share": 1.0,
-    "fill": 1.0,
+    "fill": 1.0, "detection_threshold": 1.0,
 }  # fmt: skip
-OPEN_UNIT = {"confidence", "detection_threshold"}
+OPEN_UNIT = {"confidence"}
 """Fields that must lie strictly between 0 and 1."""
 
 METAVARS = {int: "INTEGER", float: "NUMBER", str: "TEXT"}

@@ -2,8 +2,11 @@
 0.5 and the mean centre error of the found ones.
 
 The GT instances are the BOP'19 targets' valid ones (the ``inst_count`` most visible instances of
-each target object, as the pose evaluation counts them). A detection is matched greedily, best
-score first, to the unmatched GT instance of its object with the largest IoU ≥ 0.5. Recall is
+each target object, as the pose evaluation counts them). Of an image's detections of a target
+object only the best ``inst_count`` count, the boxes a pose estimate of the targets looks through
+(:func:`targeted`): a file of every low-scoring peak gains nothing from its extra boxes. A
+detection is matched greedily, best score first, to the unmatched GT instance of its object with
+the largest IoU ≥ 0.5. Recall is
 reported against two GT boxes: the whole silhouette (``bbox_obj``, what ``ncf`` detectors
 predict) and the visible part (``bbox_visib``, what BOP's default detections box).
 """
@@ -49,6 +52,17 @@ def greedy_match(detections: list[Detection], gts: list[tuple], iou: float = REC
     return matched
 
 
+def targeted(detections: list[Detection], quota: dict[int, int]) -> list[Detection]:
+    """The best ``quota[obj_id]`` detections of each target object (``detections`` best
+    first), best first; those of other objects are dropped."""
+    left, kept = dict(quota), []
+    for det in detections:
+        if left.get(det.obj_id, 0) > 0:
+            left[det.obj_id] -= 1
+            kept.append(det)
+    return kept
+
+
 @dataclass
 class DetectionScores:
     """Per object (and ``all``): GT instances, recall at IoU ≥ 0.5 against the whole and the
@@ -80,7 +94,7 @@ def evaluate_detections(dataset_root: str | Path, split: str, detections_path: s
             if left.get(gts[i].obj_id, 0) > 0:
                 left[gts[i].obj_id] -= 1
                 valid.append(i)
-        found = images.get((scene_id, im_id), [])
+        found = targeted(images.get((scene_id, im_id), []), quota)
         for kind in ("obj", "visib"):
             boxes = [(gts[i].obj_id, getattr(infos[i], f"bbox_{kind}")) for i in valid]
             matched = greedy_match(found, boxes)

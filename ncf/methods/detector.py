@@ -29,6 +29,9 @@ from ncf.runs import Run
 
 RECALL_IOU = 0.5
 """A GT box counts as found by a detection of its object with at least this IoU."""
+TARGETED_THRESHOLD = 0.0
+"""The score threshold of the boxes for a split's targets (:meth:`TrainedDetector.detect`):
+none, as the targets say which objects are there."""
 
 
 def decode(out: DetectorOutput, cfg, top: int) -> list[list[tuple[int, np.ndarray, float]]]:
@@ -136,13 +139,18 @@ class TrainedDetector(NetworkEstimator):
     needs_boxes = False
 
     @torch.inference_mode()
-    def boxes(self, rgb: np.ndarray, scene_id: int = 0, im_id: int = 0) -> list[Detection]:
+    def boxes(self, rgb: np.ndarray, scene_id: int = 0, im_id: int = 0,
+              threshold: float | None = None) -> list[Detection]:  # fmt: skip
         """The detections of the run's objects in ``rgb`` (H, W, 3) uint8, best first, boxes in
-        the image's pixels; each carries the seconds the detector took."""
+        the image's pixels; each carries the seconds the detector took. Heatmap peaks scoring
+        below ``threshold`` are no detections (None: the inference config's
+        ``detection_threshold``, else the run's ``score_threshold``)."""
         began = time.perf_counter()
         cfg = self.cfg.detector
-        if self.config.detection_threshold is not None:
-            cfg = dataclasses.replace(cfg, score_threshold=self.config.detection_threshold)
+        if threshold is None:
+            threshold = self.config.detection_threshold
+        if threshold is not None:
+            cfg = dataclasses.replace(cfg, score_threshold=threshold)
         scale, dx, dy = letterbox(rgb.shape[1], rgb.shape[0], cfg)
         image = self.image_batch(image_tensor(warp_to_input(rgb, scale, dx, dy, cfg)))
         with self.autocast():
@@ -159,6 +167,14 @@ class TrainedDetector(NetworkEstimator):
 
     def detect(self, scene_id: int, im_id: int, rgb: np.ndarray, K: np.ndarray
                ) -> tuple[list[Detection], float]:  # fmt: skip
-        """As a :class:`ncf.inference.detections.DetectionSource` (it runs here: its time is
-        on the caller's clock)."""
-        return self.boxes(rgb, scene_id, im_id), 0.0
+        """As a :class:`ncf.inference.detections.DetectionSource` for a split's targets (it
+        runs here: its time is on the caller's clock): every heatmap peak, whatever its score
+        (at most ``max_per_object`` per object), unless the inference config sets a
+        ``detection_threshold``. A BOP target names the object and how many instances of it
+        the image holds, which is what the score threshold guesses in an image nobody has
+        annotated; the estimator takes the best ``inst_count`` boxes of the target's object.
+        (On the real LM-O images the detector trained on renders scores most true boxes below
+        its threshold: docs/training.md §4.)"""
+        threshold = self.config.detection_threshold
+        return self.boxes(rgb, scene_id, im_id, TARGETED_THRESHOLD if threshold is None
+                          else threshold), 0.0  # fmt: skip

@@ -90,6 +90,36 @@ def test_gt_boxes_as_detections_score_full_recall(toy_root, tmp_path):
     assert {r["obj_id"]: r for r in scores.rows}["all"]["recall_bbox_obj"] == 0.0
 
 
+def test_only_the_best_inst_count_boxes_of_a_target_object_count(toy_root, tmp_path):
+    from ncf.bop import BopDataset
+
+    source = GtDetections(BopDataset(toy_root), "test")
+    found = [d for im_id in range(3) for d in source.detect(1, im_id, None, None)[0]]
+    # every GT box, but each behind a better-scored wrong box of its object: a file of every
+    # peak must not find more than the boxes a pose estimate looks through
+    decoys = [Detection(d.scene_id, d.im_id, d.obj_id,
+                        (d.bbox[0] + d.bbox[2], d.bbox[1], d.bbox[2], d.bbox[3]), 0.9)
+              for d in found]  # fmt: skip
+    truths = [Detection(d.scene_id, d.im_id, d.obj_id, d.bbox, 0.1) for d in found]
+
+    def recall(detections: list[Detection]) -> float:
+        save_detections(tmp_path / "d.json", detections)
+        rows = evaluate_detections(toy_root, "test", tmp_path / "d.json").rows
+        return {r["obj_id"]: r for r in rows}["all"]["recall_bbox_obj"]
+
+    assert recall(truths) == 1.0
+    assert recall(decoys + truths) == 0.0
+
+
+def test_targeted_keeps_the_best_boxes_of_each_target_object():
+    from ncf.eval.detections import targeted
+
+    found = [Detection(1, 0, obj, (0, 0, 1, 1), score)
+             for obj, score in ((1, 0.9), (2, 0.8), (1, 0.7), (1, 0.5), (3, 0.4))]  # fmt: skip
+    kept = targeted(found, {1: 2, 3: 1})
+    assert [(d.obj_id, d.score) for d in kept] == [(1, 0.9), (1, 0.7), (3, 0.4)]
+
+
 @pytest.fixture(scope="module")
 def detector_run(toy_root, tmp_path_factory):
     out = tmp_path_factory.mktemp("detector") / "run"
@@ -116,6 +146,28 @@ def test_a_detector_run_detects_and_is_refused_as_a_pose_run(detector_run, toy_r
     estimator = load_estimator(detector_run)
     image = np.zeros((240, 320, 3), np.uint8)
     assert all(isinstance(d, Detection) for d in estimator.boxes(image))
+
+
+def test_the_detector_gives_a_splits_targets_every_peak(detector_run):
+    from ncf.config import InferenceConfig
+
+    def peaks(detections: list[Detection]) -> list[tuple]:
+        return [(d.obj_id, tuple(map(float, d.bbox)), d.score) for d in detections]
+
+    estimator = load_estimator(detector_run)
+    image = np.random.default_rng(0).integers(0, 255, (240, 320, 3), np.uint8)
+    cfg = estimator.cfg.detector
+    everything = peaks(estimator.detect(1, 0, image, None)[0])
+    assert len(everything) == cfg.max_per_object * len(estimator.run.obj_ids)
+    scores = [score for *_, score in everything]
+    assert scores == sorted(scores, reverse=True)
+    threshold = float(np.median(scores))
+    above = [p for p in everything if p[2] >= threshold]
+    assert 0 < len(above) < len(everything)
+    assert peaks(estimator.boxes(image, threshold=threshold)) == above  # the same, thresholded
+    assert peaks(estimator.boxes(image)) == [p for p in everything if p[2] >= cfg.score_threshold]
+    asked = load_estimator(detector_run, config=InferenceConfig(detection_threshold=threshold))
+    assert peaks(asked.detect(1, 0, image, None)[0]) == above
 
 
 def test_the_detector_images_are_the_split_images(toy_root):
