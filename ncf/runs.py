@@ -154,7 +154,7 @@ class Run:
         return self.models_folder / model_filename(obj_id)
 
     def load_model(self, obj_id: int) -> Mesh:
-        """The training model of ``obj_id`` (a copy kept in the run)."""
+        """The training model of ``obj_id`` (a copy in the run's models folder)."""
         if obj_id not in self.objects:
             raise DataError(self.path / CONFIG, "objects", f"no obj_id {obj_id} in this run")
         return read_ply(self.model_path(obj_id))

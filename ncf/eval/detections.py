@@ -6,9 +6,9 @@ each target object, as the pose evaluation counts them). Of an image's detection
 object only the best ``inst_count`` count, the boxes a pose estimate of the targets looks through
 (:func:`targeted`): a file of every low-scoring peak gains nothing from its extra boxes. A
 detection is matched greedily, best score first, to the unmatched GT instance of its object with
-the largest IoU ≥ 0.5. Recall is
-reported against two GT boxes: the whole silhouette (``bbox_obj``, what ``ncf`` detectors
-predict) and the visible part (``bbox_visib``, what BOP's default detections box).
+the largest IoU ≥ 0.5. Recall is reported against two GT boxes: the whole silhouette
+(``bbox_obj``, what ``ncf`` detectors predict) and the visible part (``bbox_visib``, what BOP's
+default detections box).
 """
 
 from __future__ import annotations
