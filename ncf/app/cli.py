@@ -270,7 +270,7 @@ def detect_command(
         raise arg.fail("give --dataset (a split) or --image")
     if threshold is not None:
         check_number("detection_threshold", threshold, "--threshold")
-    config = build(InferenceConfig, {"detection_threshold": threshold})
+    config = InferenceConfig(detection_threshold=threshold)
     with Progress("detect", "image") as bar:
         count, images = commands.detect(run, out, dataset, split, image, device, bar.update,
                                         config)  # fmt: skip
