@@ -10,6 +10,7 @@ Resumable: rerun to go on.
     OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py pebble_ncf detector &
     OMP_NUM_THREADS=1 .venv/bin/python experiments/train_demo_weights.py pebble_bl-full
     .venv/bin/python experiments/train_demo_weights.py --copy     # only copy finished runs
+    .venv/bin/python experiments/train_demo_weights.py --copy --partial box_bl-visib  # a checkpoint
     .venv/bin/python experiments/train_demo_weights.py --list     # the recipe's run names
 
 One core per process (or OMP_NUM_THREADS=2 for one run on two cores); the README says how long
@@ -33,15 +34,20 @@ BUDGET_BYTES = 20_000_000
 SHIPPED = ("config.json", "weights.safetensors", "val.csv", "log.csv")
 
 
-def copy(name: str) -> None:
-    """RUN → ncf/weights/RUN: what inference needs and the learning curves (not the state)."""
+def copy(name: str, partial: bool = False) -> None:
+    """RUN → ncf/weights/RUN: what inference needs and the learning curves (not the state).
+    A run short of its steps is copied only if ``partial`` (its last checkpoint, which the demo's
+    report and ``Run.trained_steps`` show as such)."""
     source, target = RUNS / name, WEIGHTS / name
     if not (source / "weights.safetensors").is_file():
         return
     run = Run.read(source)
+    steps = f"{run.trained_steps()} of {run.train['steps']} steps"
     if (run.trained_steps() or 0) < run.train["steps"]:
-        print(f"{source}: {run.trained_steps()} of {run.train['steps']} steps, not copied")
-        return
+        if not partial:
+            print(f"{source}: {steps}, not copied (--partial copies it)")
+            return
+        print(f"{source}: {steps}, copied as it is (--partial)")
     if target.exists():
         shutil.rmtree(target)
     shutil.copytree(source / "objects", target / "objects")
@@ -56,6 +62,8 @@ def main() -> None:
     recipe = list(training_configs(DATA, RUNS))
     parser.add_argument("names", nargs="*", default=recipe, help="runs of the recipe (all)")
     parser.add_argument("--copy", action="store_true", help="only copy the finished runs")
+    parser.add_argument("--partial", action="store_true",
+                        help="with --copy: also copy runs short of their steps (their checkpoint)")
     parser.add_argument("--list", action="store_true", help="print the recipe's run names")
     args = parser.parse_args()
     if args.list:
@@ -64,6 +72,8 @@ def main() -> None:
     unknown = sorted(set(args.names) - set(recipe))
     if unknown:
         parser.error(f"not runs of the recipe: {', '.join(unknown)} (--list shows them)")
+    if args.partial and not args.copy:
+        parser.error("--partial goes with --copy")
     if not args.copy:
         def show(name: str, step: int, total: int) -> None:
             print(f"\r{name}: {step}/{total}", end="", flush=True)
@@ -71,7 +81,7 @@ def main() -> None:
         train_models(DATA, RUNS, names=tuple(args.names), progress=show)
         print()
     for name in args.names:
-        copy(name)
+        copy(name, partial=args.partial)
     for run in sorted(WEIGHTS.iterdir()):
         if not is_run_folder(run):
             continue
