@@ -1,4 +1,4 @@
-"""AR of one object against its visible fraction, NCF beside BL-full, pooled over demo draws:
+"""AR of one object against its visible fraction, NCF beside both baselines, pooled over draws:
 whether a method's lead (or deficit) on an object comes from occluded instances or from all.
 
     .venv/bin/python experiments/object_visibility.py 2 outputs/demo outputs/demo5 \\
@@ -22,7 +22,7 @@ from ncf.errors import DataError
 from ncf.eval.evaluate import evaluate
 
 BANDS = (("visible < 0.5", 0.0, 0.5), ("0.5–0.9", 0.5, 0.9), ("≥ 0.9", 0.9, 1.01))
-METHODS = {"NCF": "ncf", "BL-full": "blfull"}
+METHODS = {"NCF": "ncf", "BL-full": "blfull", "BL-visib": "blvisib"}
 
 
 def draw_rows(demo: Path, obj_id: int, results_stem: str) -> list[dict]:
