@@ -42,8 +42,9 @@ def copy(name: str, partial: bool = False) -> None:
     if not (source / "weights.safetensors").is_file():
         return
     run = Run.read(source)
-    steps = f"{run.trained_steps()} of {run.train['steps']} steps"
-    if (run.trained_steps() or 0) < run.train["steps"]:
+    trained = run.trained_steps()
+    steps = f"{trained} of {run.train['steps']} steps"
+    if (trained or 0) < run.train["steps"]:
         if not partial:
             print(f"{source}: {steps}, not copied (--partial copies it)")
             return
