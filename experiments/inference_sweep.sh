@@ -24,9 +24,12 @@ out=outputs/sweep/${method}_obj$obj
 mkdir -p "$out"
 targets=$out/targets.json
 .venv/bin/python - "$data/${split}_targets_bop19.json" "$obj" "$targets" <<'PY'
-import json, sys
-rows = json.load(open(sys.argv[1]))
-json.dump([r for r in rows if r["obj_id"] == int(sys.argv[2])], open(sys.argv[3], "w"))
+import sys
+from ncf.bop import load_targets, save_targets
+kept = [t for t in load_targets(sys.argv[1]) if t.obj_id == int(sys.argv[2])]
+if not kept:
+    sys.exit(f"{sys.argv[1]}: no targets of obj_id {sys.argv[2]}")
+save_targets(sys.argv[3], kept)
 PY
 if [ $# -eq 0 ]; then
     set -- "--zoom-cells 24" "--zoom-cells 32" "--iterations 1000" "--threshold-mm 10" \
