@@ -83,6 +83,13 @@ class LossConfig:
     """Huber transition on the normalised object coordinates (units of half the bbox size)."""
     sdf_weight: float = 1.0
     """λ in L = L_y + λ·L_s."""
+    near_weight: float = 0.0
+    """λ_n of a near-surface head (0: none, the paper). Above 0 the field has a fifth output per
+    object, the logit of P(|s| < δ), trained by binary cross-entropy (L += λ_n·L_n), and a test
+    point is a correspondence only where that probability exceeds one half besides |ŝ| < δ: the
+    clamped L1 of L_s is flat over [−δ, δ] for a point that may lie on either side, so ŝ stays
+    where it starts (0, "on the surface") wherever the field cannot tell inside from outside
+    (docs/training.md §4)."""
 
 
 @dataclass(frozen=True)
@@ -317,6 +324,9 @@ class TrainConfig:
     each image direction (a detector's error)."""
     jitter_scale: float = 0.10
     """Zoom mode: the training zoom's distance is off the GT by up to ± this share."""
+    near_weight: float = 0.0
+    """NCF: λ_n of a near-surface head, P(|s| < δ) by binary cross-entropy, which test-time
+    correspondences also need above one half (0: none, the paper; LossConfig.near_weight)."""
     samples: SampleConfig = dataclasses.field(default_factory=SampleConfig)
     """Full-image query points per training image (the paper's counts by default)."""
     zoom_samples: ZoomSampleConfig = dataclasses.field(default_factory=ZoomSampleConfig)

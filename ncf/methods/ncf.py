@@ -83,8 +83,7 @@ class NcfMethod:
              precision: str) -> LossTerms:  # fmt: skip
         with autocast(batch.image.device, precision):
             outputs = net(batch.image, batch.pts_cam)
-        for out in outputs:
-            out.sdf, out.coords = out.sdf.float(), out.coords.float()
+        outputs = [out.float() for out in outputs]
         return ncf_loss(outputs, batch.sdf, targets(batch.coords_mm, batch.obj), model_cfg.loss)
 
     @torch.no_grad()
@@ -133,14 +132,15 @@ class NcfEstimator(NetworkEstimator):
     @torch.inference_mode()
     def field(self, maps: torch.Tensor, pts_cam: np.ndarray, obj_id: int
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-        """The field at (N, 3) camera points, mm, in chunks: sdf (N,) mm, coords (N, 3) mm in
+        """The field at (N, 3) camera points, mm, in chunks: sdf (N,) mm (far where a near-surface
+        head says so: :meth:`FieldOutput.gated_sdf`), coords (N, 3) mm in
         the object frame, inside (N,) bool (projects into the reference image)."""
         sdf, coords, inside = [], [], []
         for start in range(0, len(pts_cam), self.config.chunk):
             chunk = torch.from_numpy(pts_cam[start : start + self.config.chunk]).to(self.device)
             with self.autocast():
                 out = self.model.query(maps, chunk[None].float())
-            sdf.append(out.sdf[0].float().cpu().numpy())
+            sdf.append(out.gated_sdf(self.cfg.loss.sdf_scale)[0].float().cpu().numpy())
             coords.append(out.coords[0].float().cpu().numpy())
             inside.append(out.inside[0].cpu().numpy())
         if not sdf:

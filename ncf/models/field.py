@@ -16,21 +16,57 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ncf.config import CameraConfig, FieldConfig, ModelConfig
+from ncf.config import CameraConfig, FieldConfig, LossConfig, ModelConfig
 from ncf.models.hourglass import StackedHourglass
 
 
 @dataclass
 class FieldOutput:
     """Per query point: sdf (B, N) in mm (sign negative inside), coords (B, N, 3) normalised
-    object coordinates, inside (B, N) bool — whether the point projects into the image."""
+    object coordinates, inside (B, N) bool — whether the point projects into the image; near
+    (B, N) the near-surface head's logit of P(|s| < δ), None without one."""
 
     sdf: torch.Tensor
     coords: torch.Tensor
     inside: torch.Tensor
+    near: torch.Tensor | None = None
+
+    def float(self) -> FieldOutput:
+        """The same output in float32 (the loss's precision under autocast)."""
+        near = None if self.near is None else self.near.float()
+        return FieldOutput(self.sdf.float(), self.coords.float(), self.inside, near)
+
+    def gated_sdf(self, far_mm: float) -> torch.Tensor:
+        """sdf, pushed to ±``far_mm`` (its own sign) where the near-surface head says the point
+        is not near the surface (P ≤ ½): what inference selects correspondences and draws
+        surfaces from. Without a head, sdf itself."""
+        if self.near is None:
+            return self.sdf
+        far = torch.where(self.sdf < 0, -far_mm, far_mm).to(self.sdf.dtype)
+        return torch.where(self.near > 0, self.sdf, far)
+
+
+def field_channels(loss: LossConfig) -> int:
+    """Outputs per object: the SDF, 3 coordinates and, with ``near_weight`` > 0, the
+    near-surface logit."""
+    return 5 if loss.near_weight > 0 else 4
+
+
+def field_output(out: torch.Tensor, inside: torch.Tensor, sdf_scale: float) -> FieldOutput:
+    """A :class:`FieldOutput` from raw outputs (B, 4 or 5, N): the SDF through tanh × sdf_scale,
+    the coordinates, the near-surface logit if there is a fifth channel. Outside the image nothing
+    is known: "far outside" (the official code does so too), and not near the surface."""
+    sdf = torch.tanh(out[:, 0]) * sdf_scale
+    sdf = torch.where(inside, sdf, torch.full_like(sdf, sdf_scale))
+    near = None
+    if out.shape[1] > 4:
+        near = torch.where(inside, out[:, 4], torch.full_like(out[:, 4], -OUTSIDE_LOGIT))
+    return FieldOutput(sdf=sdf, coords=out[:, 1:4].transpose(1, 2), inside=inside, near=near)
 
 
 OUTPUT_INIT_SCALE = 0.01
+OUTSIDE_LOGIT = 20.0
+"""The near-surface logit of a point outside the image, negated: P ≈ 2e-9."""
 
 
 class CorrespondenceField(nn.Module):
@@ -120,7 +156,8 @@ class NCF(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.encoder = StackedHourglass(cfg.encoder)
-        self.field = CorrespondenceField(cfg.encoder.channels + 1, cfg.field)
+        self.field = CorrespondenceField(cfg.encoder.channels + 1, cfg.field,
+                                         out_channels=field_channels(cfg.loss))  # fmt: skip
 
     def query(self, maps: torch.Tensor, pts_cam: torch.Tensor) -> FieldOutput:
         """The field on one feature map (B, C, h, w) at query points (B, N, 3)."""
@@ -135,11 +172,7 @@ class NCF(nn.Module):
             depth = (depth * camera.focal - field_cfg.depth_centre_mm) / field_cfg.depth_unit_mm
         depth = depth[:, None, :].to(features.dtype)
         out = self.field(torch.cat([features, depth], dim=1))
-        scale = self.cfg.loss.sdf_scale
-        sdf = torch.tanh(out[:, 0]) * scale
-        # Outside the image nothing is known: say "far outside" (the official code does so too).
-        sdf = torch.where(inside, sdf, torch.full_like(sdf, scale))
-        return FieldOutput(sdf=sdf, coords=out[:, 1:].transpose(1, 2), inside=inside)
+        return field_output(out, inside, self.cfg.loss.sdf_scale)
 
     def forward(self, image: torch.Tensor, pts_cam: torch.Tensor) -> list[FieldOutput]:
         return [self.query(maps, pts_cam) for maps in self.encoder(image)]

@@ -1,4 +1,5 @@
-"""The NCF training loss (paper eq. 3–5, docs/design.md): L = L_y + λ·L_s, summed over stacks.
+"""The NCF training loss (paper eq. 3–5, docs/design.md): L = L_y + λ·L_s, summed over stacks
+(+ λ_n·L_n with a near-surface head: the binary cross-entropy of its logit against |s| < δ).
 
 L_y = min over symmetry transforms S of (1/N) Σ 1(|ψ(x_i)| < δ) · Huber(y_i, ȳ_i^S), on normalised
 object coordinates (the Huber of R̄·y + t̄ against x, up to the rotation-invariant scale);
@@ -25,7 +26,8 @@ from ncf.models.field import FieldOutput
 
 @dataclass
 class LossTerms:
-    """Scalars: total = coords + λ·sdf (each a mean over the batch)."""
+    """Scalars: total = coords + λ·sdf (+ λ_n·near with a near-surface head; each a mean over
+    the batch)."""
 
     total: torch.Tensor
     coords: torch.Tensor
@@ -192,10 +194,11 @@ def ncf_loss(
     near = (sdf_gt.abs() < cfg.sdf_clamp).to(sdf_gt.dtype)  # (B, N)
     clamp = cfg.sdf_clamp / cfg.sdf_scale
     target_sdf = (sdf_gt / cfg.sdf_scale).clamp(-clamp, clamp)
-    coords_total = sdf_total = 0.0
+    coords_total = sdf_total = near_total = 0.0
     for out in outputs:
         coords_total = coords_total + symmetric_huber(out.coords, coords_sym, near, cfg.huber_delta)
         sdf_total = sdf_total + clamped_l1(out.sdf / cfg.sdf_scale, target_sdf, clamp).mean()
-    return LossTerms(
-        total=coords_total + cfg.sdf_weight * sdf_total, coords=coords_total, sdf=sdf_total
-    )
+        if out.near is not None and cfg.near_weight > 0:
+            near_total = near_total + F.binary_cross_entropy_with_logits(out.near, near)
+    total = coords_total + cfg.sdf_weight * sdf_total + cfg.near_weight * near_total
+    return LossTerms(total=total, coords=coords_total, sdf=sdf_total)

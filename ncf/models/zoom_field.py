@@ -6,7 +6,7 @@ its zoom-frame depth relative to the estimated centre in object radii, (z − D)
 sees the zoom's scale log(D / r), because the depth offset that an apparent size implies grows
 with D / r (an object 10 % larger than expected in the zoom is 0.1 · D / r radii nearer). The
 outputs are per object (4 channels each: the SDF through tanh and the normalised object
-coordinates); each query reads its own object's.
+coordinates; 5 with a near-surface head); each query reads its own object's.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ from ncf.config import ModelConfig
 from ncf.models.field import (
     CorrespondenceField,
     FieldOutput,
+    field_channels,
+    field_output,
     in_image,
     sample_features,
     select_object,
@@ -26,8 +28,6 @@ from ncf.models.hourglass import StackedHourglass
 
 SCALE_CENTRE = 2.5
 """log(D / r) is fed minus this (D / r ≈ 12, the middle of the usual range)."""
-FIELD_CHANNELS = 4
-"""Per object: the SDF and 3 coordinates."""
 
 
 class ZoomNCF(nn.Module):
@@ -38,9 +38,10 @@ class ZoomNCF(nn.Module):
         if cfg.zoom is None:
             raise ValueError("ZoomNCF needs a ModelConfig with a zoom")
         self.cfg, self.num_objects = cfg, num_objects
+        self.channels = field_channels(cfg.loss)
         self.encoder = StackedHourglass(cfg.encoder)
         self.field = CorrespondenceField(cfg.encoder.channels + 2, cfg.field,
-                                         out_channels=FIELD_CHANNELS * num_objects)  # fmt: skip
+                                         out_channels=self.channels * num_objects)  # fmt: skip
 
     def query(self, maps: torch.Tensor, uv: torch.Tensor, depth: torch.Tensor,
               scale: torch.Tensor, obj: torch.Tensor) -> FieldOutput:  # fmt: skip
@@ -51,12 +52,8 @@ class ZoomNCF(nn.Module):
         n = uv.shape[1]
         extra = torch.stack([depth, (scale - SCALE_CENTRE)[:, None].expand(-1, n)], dim=1)
         out = self.field(torch.cat([features, extra.to(features.dtype)], dim=1))
-        out = select_object(out, obj, FIELD_CHANNELS)  # (B, 4, N)
-        inside = in_image(uv, size)
-        sdf_scale = self.cfg.loss.sdf_scale
-        sdf = torch.tanh(out[:, 0]) * sdf_scale
-        sdf = torch.where(inside, sdf, torch.full_like(sdf, sdf_scale))
-        return FieldOutput(sdf=sdf, coords=out[:, 1:].transpose(1, 2), inside=inside)
+        out = select_object(out, obj, self.channels)  # (B, 4 or 5, N)
+        return field_output(out, in_image(uv, size), self.cfg.loss.sdf_scale)
 
     def forward(self, image, uv, depth, scale, obj) -> list[FieldOutput]:
         return [self.query(maps, uv, depth, scale, obj) for maps in self.encoder(image)]

@@ -156,6 +156,12 @@ def train(
     if world > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     model_cfg = preset(cfg.preset)
+    if cfg.near_weight > 0:
+        if cfg.method != "ncf":
+            why = f"a near-surface head is NCF's, not {cfg.method}'s"
+            raise DataError("--near-weight", None, why)
+        loss = dataclasses.replace(model_cfg.loss, near_weight=cfg.near_weight)
+        model_cfg = dataclasses.replace(model_cfg, loss=loss)
     method = method_of(cfg.method, model_cfg)
     check_objects(cfg, method.multi_object)
     dataset = method.dataset(cfg, cfg.split, model_cfg, cfg.augment, cfg.seed,

@@ -1,5 +1,8 @@
 """Zoom mode (object-centric): data, one network for two objects, estimation from boxes."""
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -8,6 +11,7 @@ from ncf.bop import BopDataset
 from ncf.bop.detections import Detection
 from ncf.config import TrainConfig, ZoomSampleConfig, preset
 from ncf.datasets.zoom import ZoomFieldExamples, ZoomJitter, ZoomPixelExamples
+from ncf.errors import DataError
 from ncf.inference.detections import GtDetections
 from ncf.methods.base import Targets
 from ncf.methods.registry import load_estimator, method_of
@@ -74,9 +78,11 @@ def test_zoomed_baseline_pixels_carry_the_surface_seen_there(toy_root):
     assert np.abs(cross).max() < 1e-3
 
 
-def test_zoom_network_overfits_one_batch(toy_root):
+@pytest.mark.parametrize("near_weight", [0.0, 0.1])
+def test_zoom_network_overfits_one_batch(toy_root, near_weight):
     torch.manual_seed(0)
     cfg = preset("zoom-tiny")
+    cfg = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, near_weight=near_weight))
     method = method_of("ncf", cfg)
     train_cfg = zoom_config(toy_root, "")
     data = method.dataset(train_cfg, "test", cfg, False, 0)
@@ -91,6 +97,12 @@ def test_zoom_network_overfits_one_batch(toy_root):
         optimizer.step()
     last = method.errors(model, batch, targets, cfg)["coord_error_mm"]
     assert np.mean(last) < 0.4 * np.mean(first)
+    # The near-surface head learns which points are near the surface: its cross-entropy
+    # (what the total has beyond the coordinate and SDF terms) falls well below chance, ln 2.
+    if near_weight:
+        terms = method.loss(model, batch, targets, cfg, "fp32")
+        near = (terms.total - terms.coords - terms.sdf).item() / near_weight
+        assert near < 0.3 * math.log(2)
 
 
 def test_zoom_training_resumes_exactly(toy_root, tmp_path):
@@ -169,3 +181,31 @@ def test_a_zoomed_baseline_trains_and_estimates_from_boxes(toy_root, tmp_path):
     assert result.num_queries == 32 * 32
     corr = result.correspondences
     assert corr.pts_cam is None and corr.uv.shape == (result.num_correspondences, 2)
+
+
+def test_a_near_surface_head_trains_and_decides_the_correspondences(toy_root, tmp_path):
+    out = tmp_path / "near"
+    train(zoom_config(toy_root, out, steps=4, near_weight=0.5))
+    estimator = load_estimator(out)
+    assert estimator.cfg.loss.near_weight == 0.5
+    assert estimator.model.field.layers[-1].out_channels == 2 * 5  # two objects
+    data = BopDataset(toy_root)
+    scene = data.scene("test", 1)
+    im_id = scene.im_ids[0]
+    rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
+    boxes = [b for b in GtDetections(data, "test").detect(1, im_id, rgb, K)[0] if b.obj_id == 1]
+    head = estimator.model.field.layers[-1].bias.view(2, 5)[:, 4]
+
+    def correspondences(logit: float) -> int:
+        with torch.no_grad():
+            head.fill_(logit)  # every point near the surface, or none
+        (result,) = estimator.estimate(rgb, K, 1, boxes=boxes[:1])
+        return result.num_correspondences
+
+    assert correspondences(30.0) > 0
+    assert correspondences(-30.0) == 0
+
+
+def test_a_near_surface_head_is_refused_for_a_baseline(toy_root, tmp_path):
+    with pytest.raises(DataError, match="near-surface head"):
+        train(zoom_config(toy_root, tmp_path / "bl", method="bl-full", near_weight=0.5))

@@ -1,3 +1,6 @@
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -9,6 +12,7 @@ from ncf.geometry import symmetry_transforms
 from ncf.models.field import NCF, FieldOutput, normalized_depth, project_reference, sample_features
 from ncf.models.hourglass import StackedHourglass
 from ncf.models.losses import SymmetricTargets, clamped_l1, ncf_loss, symmetric_huber
+from ncf.models.zoom_field import ZoomNCF
 
 
 def inputs(cfg, batch=2, n=300, seed=0):
@@ -215,3 +219,41 @@ def test_the_symmetry_search_ignores_points_of_zero_weight_and_keeps_the_min():
     assert loss == pytest.approx(brute, rel=1e-6)
     torch.testing.assert_close(ours, theirs)
     assert ours[1].abs().max() == 0 and ours[2, 7:].abs().max() == 0
+
+
+def test_the_near_surface_head_adds_its_weighted_cross_entropy():
+    cfg = LossConfig(sdf_clamp=5.0, sdf_scale=50.0, huber_delta=0.1, near_weight=0.5)
+    coords_gt = torch.tensor([[[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]]])
+    pred = FieldOutput(
+        sdf=torch.tensor([[1.0, 30.0]]),
+        coords=torch.tensor([[[0.05, 0.0, 0.0], [0.0, 0.0, 0.0]]]),
+        inside=torch.tensor([[True, True]]),
+        near=torch.tensor([[2.0, 1.0]]),  # logits; the GT: point 0 near (|2| < 5), point 1 not
+    )
+    targets = SymmetricTargets.of_transforms(coords_gt, torch.eye(3)[None], torch.zeros(1, 3))
+    terms = ncf_loss([pred], torch.tensor([[2.0, 40.0]]), targets, cfg)
+    bce = (math.log(1 + math.exp(-2.0)) + math.log(1 + math.exp(1.0))) / 2
+    assert terms.sdf.item() == pytest.approx(0.01)
+    assert terms.total.item() == pytest.approx(terms.coords.item() + 0.01 + 0.5 * bce)
+    # Without a weight the head is not trained (and without a head nothing changes).
+    off = ncf_loss([pred], torch.tensor([[2.0, 40.0]]), targets, LossConfig())
+    assert off.total.item() == pytest.approx(off.coords.item() + off.sdf.item())
+
+
+def test_a_near_surface_head_adds_one_output_per_object_and_gates_the_sdf():
+    cfg = preset("zoom-tiny")
+    with_head = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, near_weight=0.1))
+    plain, headed = ZoomNCF(cfg, num_objects=3), ZoomNCF(with_head, num_objects=3)
+    assert plain.field.layers[-1].out_channels == 12
+    assert headed.field.layers[-1].out_channels == 15
+    image = torch.zeros(2, 3, 32, 32)
+    uv = torch.tensor([[[16.0, 16.0], [40.0, 16.0]]]).expand(2, -1, -1)  # the second is outside
+    args = (image, uv, torch.zeros(2, 2), torch.full((2,), 2.5), torch.tensor([0, 2]))
+    assert plain(*args)[-1].near is None
+    out = headed(*args)[-1]
+    assert out.near.shape == (2, 2) and (out.near[:, 1] < -10).all()  # outside: not near
+    sdf = torch.tensor([[-1.0, 2.0, 3.0]])
+    gated = FieldOutput(sdf, torch.zeros(1, 3, 3), torch.ones(1, 3, dtype=torch.bool),
+                        near=torch.tensor([[-0.5, -3.0, 4.0]]))  # fmt: skip
+    assert gated.gated_sdf(50.0).tolist() == [[-50.0, 50.0, 3.0]]  # far, keeping the sign
+    assert FieldOutput(sdf, None, None).gated_sdf(50.0) is sdf

@@ -1,0 +1,53 @@
+"""One lever on the shipped recipe: a demo run (``DemoRecipe``, as ``train_demo_weights.py``
+trains it) with an NCF near-surface head (``--near-weight``), into outputs/levers/RUN_near.
+The learning curve (val.csv: coordinate and SDF errors and pose recall on 48 held-out
+instances, against steps, views and seconds) sits beside the shipped run's, ncf/weights/RUN/
+val.csv, trained alike without the head; ``experiments/near_surface.py`` places its
+correspondences against the GT.
+
+    experiments/demo_data.sh                                         # the training data (once)
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf [--weight 1] [--steps N]
+
+Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from ncf.app.demo import training_configs
+from ncf.errors import DataError
+from ncf.training.loop import train
+
+DATA = Path("outputs/demo_training/data")
+RUNS = Path("outputs/levers")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", help="an NCF run of the recipe, e.g. box_ncf")
+    parser.add_argument("--weight", type=float, default=1.0, help="λ_n (default 1)")
+    parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
+    args = parser.parse_args()
+    configs = training_configs(DATA, RUNS)
+    if args.run not in configs or configs[args.run].method != "ncf":
+        names = ", ".join(n for n, c in configs.items() if c.method == "ncf")
+        parser.error(f"not an NCF run of the recipe: {args.run} (one of {names})")
+    cfg = configs[args.run]
+    cfg = dataclasses.replace(cfg, near_weight=args.weight, out=str(RUNS / f"{args.run}_near"),
+                              steps=args.steps or cfg.steps)  # fmt: skip
+
+    def show(log) -> None:
+        print(f"\r{args.run}_near: {log.step}/{cfg.steps}", end="", flush=True)
+
+    try:
+        train(cfg, resume=True, progress=show)
+    except DataError as error:
+        parser.exit(2, f"error: {error}\n")
+    print(f"\n{cfg.out}: val.csv beside ncf/weights/{args.run}/val.csv")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,211 @@
+"""Which of NCF's near-surface correspondences are right, and which a pose needs: one object's
+shipped NCF run through GT boxes on an ``ncf demo`` draw, its correspondences (query points
+with |ŝ| < δ) placed against the GT, and the AR of the pose Kabsch-RANSAC fits to selections
+of them.
+
+    .venv/bin/python experiments/near_surface.py outputs/demo 2 ncf/weights/box_ncf
+
+Prints, pooled over the object's targets: the share of the correspondences within 5 / 10 /
+20 / 40 mm of the GT surface and their median coordinate error (symmetry-aware: under the
+model symmetry that fits each target best), the share at the visible surface (within one query
+voxel of the GT depth inside the instance's visible mask), and AR (``ncf evaluate`` on the
+object's targets) for these selections:
+
+- ``all``: what ``ncf estimate --detections gt`` fits (it reproduces its AR);
+- ``ŝ within ±1 mm``, ``ŝ within ±2.5 mm``: a tighter SDF band;
+- ``smallest ŝ per ray``, ``first inside per ray``: per pixel cell (one voxel projected), the
+  point with the smallest |ŝ|, or the first with ŝ ≤ 0 from the camera and the one before:
+  the surface along the ray as the field has it;
+- ``ŝ slope along the ray beyond ±0.5``, ``ŝ falling along the ray``: where ŝ changes along
+  the ray as a distance along it does (±1), not where it is flat near 0 (an undecided field),
+  and only where it falls (the surface entered: the side facing the camera);
+- ``ŷ within a voxel of the model``: the points whose predicted coordinate lies on the model's
+  surface (the CAD model is known at test time);
+- ``PnP on projections``: PnP-RANSAC on the query points' pixels and their coordinates (the
+  coordinates right where the depth is wrong);
+- ``visible (oracle)``: only the points at the GT visible surface, an upper bound of what
+  selecting the field's correspondences can give.
+
+One field evaluation per target (~1 s on one core); the draw's data/ must hold depth/ and
+mask_visib/ (``ncf demo`` writes them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ncf.bop import BopDataset, load_targets
+from ncf.bop.records import save_targets
+from ncf.bop.results import Estimate, write_results
+from ncf.datasets.queries import surface_points
+from ncf.errors import DataError
+from ncf.eval.evaluate import evaluate
+from ncf.geometry.camera import project
+from ncf.geometry.pnp import pnp_ransac
+from ncf.geometry.ransac import kabsch_ransac
+from ncf.geometry.symmetry import symmetry_transforms
+from ncf.inference.detections import GtDetections
+from ncf.methods.registry import load_estimator
+
+SPLIT = "test"
+BANDS_MM = (5.0, 10.0, 20.0, 40.0)
+NO_POSE = (np.eye(3), np.array([0.0, 0.0, 1e5]))  # an estimate that is wrong by every metric
+
+
+def coordinate_errors(pts_cam, pts_obj, R, t, symmetries) -> np.ndarray:
+    """(N,) mm: each predicted object coordinate's distance to the GT one, under the model
+    symmetry whose errors have the smallest median."""
+    y_gt = (pts_cam - t) @ R  # Rᵀ (x − t), as rows
+    errors = [
+        np.linalg.norm(pts_obj - (y_gt @ R_s.T + t_s), axis=1)
+        for R_s, t_s in zip(*symmetries, strict=True)
+    ]
+    return min(errors, key=np.median)
+
+
+def at_visible_surface(pts_cam, K, depth, mask_visib, reach) -> np.ndarray:
+    """(N,) bool: projects into the visible mask, within ``reach`` mm of the GT depth there."""
+    uv = project(pts_cam, K)
+    u, v = np.floor(uv[:, 0]).astype(int), np.floor(uv[:, 1]).astype(int)
+    h, w = depth.shape
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h) & (pts_cam[:, 2] > 0)
+    ok = np.zeros(len(pts_cam), bool)
+    ui, vi = u[inside], v[inside]
+    ok[inside] = mask_visib[vi, ui] & (np.abs(pts_cam[inside, 2] - depth[vi, ui]) < reach)
+    return ok
+
+
+def along_rays(pts_cam, K, sdf, voxel) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel cell (a voxel's size at the median depth): (the point of smallest |ŝ|, the
+    first point with ŝ ≤ 0 from the camera and the one in front of it), (N,) bool each."""
+    cell = voxel * K[0, 0] / np.median(pts_cam[:, 2])
+    key = np.floor(project(pts_cam, K) / cell).astype(np.int64)
+    _, ray = np.unique(key, axis=0, return_inverse=True)
+    order = np.lexsort((pts_cam[:, 2], ray.reshape(-1)))
+    rays = ray.reshape(-1)[order]
+    starts = np.flatnonzero(np.r_[True, rays[1:] != rays[:-1]])
+    smallest, first = np.zeros(len(sdf), bool), np.zeros(len(sdf), bool)
+    for members in np.split(order, starts[1:]):
+        smallest[members[np.argmin(np.abs(sdf[members]))]] = True
+        inside = np.flatnonzero(sdf[members] <= 0)
+        if len(inside):
+            first[members[max(inside[0] - 1, 0) : inside[0] + 1]] = True
+    return smallest, first
+
+
+def sdf_slope(field, pts_cam, h) -> np.ndarray:
+    """(N,) dŝ/dr along each point's camera ray by central differences over ± ``h`` mm: about
+    −1 entering the surface and +1 leaving it (the ray SDF), near 0 where the field is flat."""
+    ray = pts_cam / np.linalg.norm(pts_cam, axis=1, keepdims=True)
+    ahead, behind = field(pts_cam + h * ray)[0], field(pts_cam - h * ray)[0]
+    return (np.asarray(ahead, np.float64) - np.asarray(behind, np.float64)) / (2.0 * h)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("demo", type=Path, help="an ncf demo --out folder (its data/)")
+    parser.add_argument("obj_id", type=int)
+    parser.add_argument("run", type=Path, help="the object's zoom-mode NCF run folder")
+    args = parser.parse_args()
+    try:
+        report(args.demo / "data", args.obj_id, args.run)
+    except DataError as error:
+        parser.exit(2, f"error: {error}\n")
+
+
+def report(root: Path, obj_id: int, run: Path) -> None:
+    data = BopDataset(root)
+    estimator = load_estimator(run, "cpu")
+    info = data.models_info("models_eval")[obj_id]
+    symmetries = symmetry_transforms(info)
+    voxel = estimator.planner.step_mm(obj_id)
+    mesh = data.load_model(obj_id, "models_eval")
+    surface = cKDTree(surface_points(mesh.vertices, mesh.faces, 200_000, np.random.default_rng(0)))
+    targets = [t for t in load_targets(data.targets_path(SPLIT)) if t.obj_id == obj_id]
+    if not targets:
+        raise DataError(data.targets_path(SPLIT), None, f"no target of obj {obj_id}")
+    boxes = GtDetections(data, SPLIT)
+    estimates: dict[str, list[Estimate]] = {}
+    distance, errors, visible_all = [], [], []
+    for target in targets:
+        scene = data.scene(SPLIT, target.scene_id)
+        rgb, K = scene.load_rgb(target.im_id), scene.camera[target.im_id].K
+        found_boxes, _ = boxes.detect(target.scene_id, target.im_id, rgb, K)
+        mine = [b for b in found_boxes if b.obj_id == obj_id]
+        corr = estimator.estimate(rgb, K, obj_id, boxes=mine, max_instances=1,
+                                  return_correspondences=True)[0].correspondences  # fmt: skip
+        gt_id, gt = next((i, g) for i, g in enumerate(scene.gt[target.im_id]) if g.obj_id == obj_id)
+        pts_cam, pts_obj, sdf = (
+            np.asarray(a, np.float64) for a in (corr.pts_cam, corr.pts_obj, corr.sdf)
+        )
+        selections = {"all": np.ones(len(sdf), bool)}
+        if len(sdf) >= 3:
+            visible = at_visible_surface(
+                pts_cam, K, scene.load_depth(target.im_id),
+                scene.load_mask(target.im_id, gt_id, visible=True), voxel)  # fmt: skip
+            smallest, first = along_rays(pts_cam, K, sdf, voxel)
+            slope = sdf_slope(corr.field, pts_cam, voxel / 2.0)
+            selections |= {
+                "ŝ within ±1 mm": np.abs(sdf) < 1.0,
+                "ŝ within ±2.5 mm": np.abs(sdf) < 2.5,
+                "smallest ŝ per ray": smallest,
+                "first inside per ray": first,
+                "ŝ slope along the ray beyond ±0.5": np.abs(slope) > 0.5,
+                "ŝ falling along the ray (slope < −0.5)": slope < -0.5,
+                "ŷ within a voxel of the model": surface.query(pts_obj)[0] < voxel,
+                "visible (oracle)": visible,
+            }
+            y_gt = (pts_cam - gt.cam_t_obj) @ gt.cam_R_obj
+            distance.append(surface.query(y_gt)[0])
+            errors.append(
+                coordinate_errors(pts_cam, pts_obj, gt.cam_R_obj, gt.cam_t_obj, symmetries)
+            )
+            visible_all.append(visible)
+        for name, keep in selections.items():
+            fit = (
+                kabsch_ransac(pts_obj[keep], pts_cam[keep], 200, 20.0, seed=0)
+                if keep.sum() >= 3
+                else None
+            )
+            pose = (fit.R, fit.t) if fit is not None and fit.has_pose else NO_POSE
+            add(estimates, name, target, pose)
+        pnp = pnp_ransac(pts_obj, project(pts_cam, K), K, 200, seed=0)
+        add(estimates, "PnP on projections", target, (pnp.R, pnp.t) if pnp.has_pose else NO_POSE)
+    distance, errors = np.concatenate(distance), np.concatenate(errors)
+    print(f"obj {obj_id}, {len(targets)} targets, {len(distance)} correspondences, "
+          f"query voxel {voxel:.1f} mm; {np.concatenate(visible_all).mean():.3f} at the visible "
+          f"surface")  # fmt: skip
+    print("| distance to the GT surface | share | median coordinate error |\n|---|---|---|")
+    for lo, hi in zip((0.0, *BANDS_MM), (*BANDS_MM, np.inf), strict=True):
+        band = (distance >= lo) & (distance < hi)
+        median = f"{np.median(errors[band]):.1f} mm" if band.any() else "—"
+        print(f"| {lo:.0f}–{hi:.0f} mm | {band.mean():.3f} | {median} |")
+    print("| selection | AR |\n|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        targets_path = Path(tmp) / "targets.json"
+        save_targets(targets_path, targets)
+        for name, rows in estimates.items():
+            if len(rows) < len(targets):
+                rows = rows + [Estimate(t.scene_id, t.im_id, obj_id, 0.0, *NO_POSE)
+                               for t in targets if (t.scene_id, t.im_id) not in
+                               {(r.scene_id, r.im_id) for r in rows}]  # fmt: skip
+            results = Path(tmp) / f"selection_demo-{SPLIT}.csv"
+            write_results(results, rows)
+            scores = evaluate(data.root, SPLIT, results, targets_path).scores
+            print(f"| {name} | {scores['bop19_average_recall']:.3f} |")
+
+
+def add(estimates: dict[str, list[Estimate]], name: str, target, pose) -> None:
+    R, t = (np.asarray(a, np.float64) for a in pose)
+    estimates.setdefault(name, []).append(
+        Estimate(target.scene_id, target.im_id, target.obj_id, 1.0, R, t)
+    )
+
+
+if __name__ == "__main__":
+    main()

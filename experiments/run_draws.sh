@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# One pose run folder (a lever's, or a shipped one to read it against) on one object's targets
+# of the four demo test draws (seeds 12 / 5 / 7 / 9, the folders `experiments/demo_draws.sh`
+# writes), through the shipped detector and through GT boxes: AR per draw and the mean.
+#   experiments/run_draws.sh RUN OBJ_ID
+#   experiments/run_draws.sh outputs/levers/box_ncf_near 2
+#   experiments/run_draws.sh ncf/weights/box_ncf 2          # the same table for the shipped run
+# Each estimate's CSV is kept under outputs/draws/<run name>/, so a rerun only rescores.
+# → outputs/draws/<run name>_obj<id>.md
+set -euo pipefail
+run=$1
+obj=$2
+name=$(basename "$run")
+[ "$(dirname "$run")" = ncf/weights ] && name=shipped_$name
+out=outputs/draws/$name
+mkdir -p "$out"
+table=outputs/draws/${name}_obj$obj.md
+echo "| $run, obj $obj: draw (seed) | AR, own detector | AR, GT boxes |" > "$table"
+echo "|---|---|---|" >> "$table"
+score() {  # data split results targets → AR
+    .venv/bin/ncf evaluate --dataset "$1" --split "$2" --results "$3" --targets "$4" \
+        --out "$out/eval" > /dev/null
+    .venv/bin/python -c "import json,sys; \
+print(f\"{json.load(open(sys.argv[1]))['bop19_average_recall']:.3f}\")" \
+        "$out/eval/$(basename "$3" .csv)/scores_bop19.json"
+}
+owns=() gts=()
+for seed in 12 5 7 9; do
+    demo=outputs/demo$seed split=test$seed
+    [ "$seed" = 12 ] && demo=outputs/demo split=test
+    data=$demo/data
+    if [ ! -d "$data/$split" ]; then
+        echo "error: $data/$split missing (experiments/demo_draws.sh)" >&2
+        exit 2
+    fi
+    targets=$out/targets_$split.json
+    .venv/bin/python - "$data/${split}_targets_bop19.json" "$obj" "$targets" <<'PY'
+import sys
+from ncf.bop import load_targets, save_targets
+kept = [t for t in load_targets(sys.argv[1]) if t.obj_id == int(sys.argv[2])]
+if not kept:
+    sys.exit(f"{sys.argv[1]}: no targets of obj_id {sys.argv[2]}")
+save_targets(sys.argv[3], kept)
+PY
+    own=$out/own_demo-$split.csv
+    gt=$out/gt_demo-$split.csv
+    [ -f "$own" ] || .venv/bin/ncf estimate --run "$run" --run ncf/weights/detector \
+        --dataset "$data" --split "$split" --targets "$targets" --obj-id "$obj" \
+        --out "$own" > /dev/null
+    [ -f "$gt" ] || .venv/bin/ncf estimate --run "$run" --dataset "$data" --split "$split" \
+        --targets "$targets" --obj-id "$obj" --detections gt --out "$gt" > /dev/null
+    ar_own=$(score "$data" "$split" "$own" "$targets")
+    ar_gt=$(score "$data" "$split" "$gt" "$targets")
+    echo "| $split ($seed) | $ar_own | $ar_gt |" | tee -a "$table"
+    owns+=("$ar_own") gts+=("$ar_gt")
+done
+mean() {
+    .venv/bin/python -c "import sys; v = [float(a) for a in sys.argv[1:]]; \
+print(f'{sum(v) / len(v):.3f}')" "$@"
+}
+echo "| mean | $(mean "${owns[@]}") | $(mean "${gts[@]}") |" | tee -a "$table"
