@@ -106,6 +106,24 @@ def sdf_slope(field, pts_cam, h) -> np.ndarray:
     return (np.asarray(ahead, np.float64) - np.asarray(behind, np.float64)) / (2.0 * h)
 
 
+SELECTIONS = (
+    "all", "ŝ within ±1 mm", "ŝ within ±2.5 mm", "smallest ŝ per ray", "first inside per ray",
+    "ŝ slope along the ray beyond ±0.5", "ŝ falling along the ray (slope < −0.5)",
+    "ŷ within a voxel of the model", "visible (oracle)",
+)  # fmt: skip
+
+
+def field_selections(pts_cam, pts_obj, sdf, field, K, voxel, surface, visible) -> dict:
+    """{selection name (:data:`SELECTIONS`): (N,) bool} of one target's N ≥ 3 correspondences."""
+    smallest, first = along_rays(pts_cam, K, sdf, voxel)
+    slope = sdf_slope(field, pts_cam, voxel / 2.0)
+    masks = (
+        np.ones(len(sdf), bool), np.abs(sdf) < 1.0, np.abs(sdf) < 2.5, smallest, first,
+        np.abs(slope) > 0.5, slope < -0.5, surface.query(pts_obj)[0] < voxel, visible,
+    )  # fmt: skip
+    return dict(zip(SELECTIONS, masks, strict=True))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("demo", type=Path, help="an ncf demo --out folder (its data/)")
@@ -143,29 +161,21 @@ def report(root: Path, obj_id: int, run: Path) -> None:
         pts_cam, pts_obj, sdf = (
             np.asarray(a, np.float64) for a in (corr.pts_cam, corr.pts_obj, corr.sdf)
         )
-        selections = {"all": np.ones(len(sdf), bool)}
+        visible = at_visible_surface(
+            pts_cam, K, scene.load_depth(target.im_id),
+            scene.load_mask(target.im_id, gt_id, visible=True), voxel)  # fmt: skip
         if len(sdf) >= 3:
-            visible = at_visible_surface(
-                pts_cam, K, scene.load_depth(target.im_id),
-                scene.load_mask(target.im_id, gt_id, visible=True), voxel)  # fmt: skip
-            smallest, first = along_rays(pts_cam, K, sdf, voxel)
-            slope = sdf_slope(corr.field, pts_cam, voxel / 2.0)
-            selections |= {
-                "ŝ within ±1 mm": np.abs(sdf) < 1.0,
-                "ŝ within ±2.5 mm": np.abs(sdf) < 2.5,
-                "smallest ŝ per ray": smallest,
-                "first inside per ray": first,
-                "ŝ slope along the ray beyond ±0.5": np.abs(slope) > 0.5,
-                "ŝ falling along the ray (slope < −0.5)": slope < -0.5,
-                "ŷ within a voxel of the model": surface.query(pts_obj)[0] < voxel,
-                "visible (oracle)": visible,
-            }
             y_gt = (pts_cam - gt.cam_t_obj) @ gt.cam_R_obj
             distance.append(surface.query(y_gt)[0])
             errors.append(
                 coordinate_errors(pts_cam, pts_obj, gt.cam_R_obj, gt.cam_t_obj, symmetries)
             )
             visible_all.append(visible)
+            selections = field_selections(
+                pts_cam, pts_obj, sdf, corr.field, K, voxel, surface, visible
+            )
+        else:  # too few to fit: every selection's pose is NO_POSE
+            selections = dict.fromkeys(SELECTIONS, np.zeros(len(sdf), bool))
         for name, keep in selections.items():
             fit = (
                 kabsch_ransac(pts_obj[keep], pts_cam[keep], 200, 20.0, seed=0)
@@ -190,10 +200,6 @@ def report(root: Path, obj_id: int, run: Path) -> None:
         targets_path = Path(tmp) / "targets.json"
         save_targets(targets_path, targets)
         for name, rows in estimates.items():
-            if len(rows) < len(targets):
-                rows = rows + [Estimate(t.scene_id, t.im_id, obj_id, 0.0, *NO_POSE)
-                               for t in targets if (t.scene_id, t.im_id) not in
-                               {(r.scene_id, r.im_id) for r in rows}]  # fmt: skip
             results = Path(tmp) / f"selection_demo-{SPLIT}.csv"
             write_results(results, rows)
             scores = evaluate(data.root, SPLIT, results, targets_path).scores

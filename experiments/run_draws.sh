@@ -8,6 +8,8 @@
 # Each estimate's CSV is kept under outputs/draws/<run name>/, so a rerun only rescores.
 # → outputs/draws/<run name>_obj<id>.md
 set -euo pipefail
+# shellcheck source=experiments/draw_common.sh
+source "$(dirname "$0")/draw_common.sh"
 run=$1
 obj=$2
 name=$(basename "$run")
@@ -17,13 +19,6 @@ mkdir -p "$out"
 table=outputs/draws/${name}_obj$obj.md
 echo "| $run, obj $obj: draw (seed) | AR, own detector | AR, GT boxes |" > "$table"
 echo "|---|---|---|" >> "$table"
-score() {  # data split results targets → AR
-    .venv/bin/ncf evaluate --dataset "$1" --split "$2" --results "$3" --targets "$4" \
-        --out "$out/eval" > /dev/null
-    .venv/bin/python -c "import json,sys; \
-print(f\"{json.load(open(sys.argv[1]))['bop19_average_recall']:.3f}\")" \
-        "$out/eval/$(basename "$3" .csv)/scores_bop19.json"
-}
 owns=() gts=()
 for seed in 12 5 7 9; do
     demo=outputs/demo$seed split=test$seed
@@ -34,14 +29,7 @@ for seed in 12 5 7 9; do
         exit 2
     fi
     targets=$out/targets_$split.json
-    .venv/bin/python - "$data/${split}_targets_bop19.json" "$obj" "$targets" <<'PY'
-import sys
-from ncf.bop import load_targets, save_targets
-kept = [t for t in load_targets(sys.argv[1]) if t.obj_id == int(sys.argv[2])]
-if not kept:
-    sys.exit(f"{sys.argv[1]}: no targets of obj_id {sys.argv[2]}")
-save_targets(sys.argv[3], kept)
-PY
+    object_targets "$data/${split}_targets_bop19.json" "$obj" "$targets"
     own=$out/own_demo-$split.csv
     gt=$out/gt_demo-$split.csv
     [ -f "$own" ] || .venv/bin/ncf estimate --run "$run" --run ncf/weights/detector \
@@ -49,8 +37,8 @@ PY
         --out "$own" > /dev/null
     [ -f "$gt" ] || .venv/bin/ncf estimate --run "$run" --dataset "$data" --split "$split" \
         --targets "$targets" --obj-id "$obj" --detections gt --out "$gt" > /dev/null
-    ar_own=$(score "$data" "$split" "$own" "$targets")
-    ar_gt=$(score "$data" "$split" "$gt" "$targets")
+    read -r ar_own _ < <(score "$data" "$split" "$own" "$targets" "$out/eval")
+    read -r ar_gt _ < <(score "$data" "$split" "$gt" "$targets" "$out/eval")
     echo "| $split ($seed) | $ar_own | $ar_gt |" | tee -a "$table"
     owns+=("$ar_own") gts+=("$ar_gt")
 done
