@@ -3,7 +3,11 @@ shipped NCF run through GT boxes on an ``ncf demo`` draw, its correspondences (q
 with |ŝ| < δ) placed against the GT, and the AR of the pose Kabsch-RANSAC fits to selections
 of them.
 
-    .venv/bin/python experiments/near_surface.py outputs/demo 2 ncf/weights/box_ncf
+    OMP_NUM_THREADS=1 .venv/bin/python experiments/near_surface.py outputs/demo 2 \\
+        ncf/weights/box_ncf
+
+One thread, as the numbers in docs/training.md §4 were made: float sums in another order move
+a few correspondences (two threads: the box's "all" 0.637 instead of 0.644).
 
 Prints, pooled over the object's targets: the share of the correspondences within 5 / 10 /
 20 / 40 mm of the GT surface and their median coordinate error (symmetry-aware: under the
