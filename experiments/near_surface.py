@@ -165,10 +165,10 @@ def report(root: Path, obj_id: int, run: Path) -> None:
         pts_cam, pts_obj, sdf = (
             np.asarray(a, np.float64) for a in (corr.pts_cam, corr.pts_obj, corr.sdf)
         )
-        visible = at_visible_surface(
-            pts_cam, K, scene.load_depth(target.im_id),
-            scene.load_mask(target.im_id, gt_id, visible=True), voxel)  # fmt: skip
         if len(sdf) >= 3:
+            visible = at_visible_surface(
+                pts_cam, K, scene.load_depth(target.im_id),
+                scene.load_mask(target.im_id, gt_id, visible=True), voxel)  # fmt: skip
             y_gt = (pts_cam - gt.cam_t_obj) @ gt.cam_R_obj
             distance.append(surface.query(y_gt)[0])
             errors.append(
