@@ -1,12 +1,15 @@
-"""One lever on the shipped recipe: a demo run (``DemoRecipe``, as ``train_demo_weights.py``
-trains it) with an NCF near-surface head (``--near-weight``), into outputs/levers/RUN_near.
-The learning curve (val.csv: coordinate and SDF errors and pose recall on 48 held-out
-instances, against steps, views and seconds) sits beside the shipped run's, ncf/weights/RUN/
-val.csv, trained alike without the head; ``experiments/near_surface.py`` places its
-correspondences against the GT.
+"""One lever on the recipe: a demo NCF run (``DemoRecipe``, as ``train_demo_weights.py``
+trains it) with another λ_n for its near-surface head (``--near-weight``; the recipe's is 0.1,
+0 is the paper's field without the head), into outputs/levers/RUN_near. The learning curve
+(val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
+views and seconds) sits beside the shipped run's, ncf/weights/RUN/val.csv; ``run_draws.sh``
+scores it on the four test draws and ``experiments/near_surface.py`` places its
+correspondences against the GT. The head was measured with it before it joined the recipe:
+``--weight 0.1`` on each object, against the shipped runs of then, which had none
+(docs/training.md §4).
 
     experiments/demo_data.sh                                         # the training data (once)
-    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf [--weight 1] [--steps N]
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 1 [--steps N]
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -28,7 +31,7 @@ RUNS = Path("outputs/levers")
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", help="an NCF run of the recipe, e.g. box_ncf")
-    parser.add_argument("--weight", type=float, default=1.0, help="λ_n (default 1)")
+    parser.add_argument("--weight", type=float, required=True, help="λ_n (the recipe's: 0.1)")
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
     args = parser.parse_args()
     configs = training_configs(DATA, RUNS)

@@ -34,7 +34,7 @@ from safetensors.torch import load_file, save_file
 from ncf.bop import ModelInfo, load_models_info, model_filename, save_models_info
 from ncf.bop.files import atomic_path, write_text
 from ncf.bop.ply import read_ply
-from ncf.config import ModelConfig, model_config_from_dict
+from ncf.config import ModelConfig, TrainConfig, model_config_from_dict
 from ncf.errors import DataError
 from ncf.geometry.mesh import Mesh
 
@@ -315,32 +315,45 @@ def checkpoint_step(path: str | Path) -> int | None:
         return None
 
 
-def check_resume(path: str | Path, train: dict[str, Any]) -> None:
-    """DataError naming the first setting of RUN/config.json's training config that ``train``
-    (a ``TrainConfig`` as a dict) changes, beyond :data:`RESUMABLE_CHANGES`. A setting only
-    one of the two has (from another version of ncf) is not compared; a folder without a
-    training state (a new run) has nothing to check."""
-    if not (Path(path) / STATE).is_file():
-        return
-    stored = Run.read(path).train
-    asked = json.loads(json.dumps(train))  # tuples → lists, as stored
+def first_training_change(stored: dict[str, Any], asked: dict[str, Any]
+                          ) -> tuple[str, Any, Any] | None:  # fmt: skip
+    """(dotted key, stored value, asked value) of the first training setting (in key order) that
+    ``asked`` (a ``TrainConfig`` as a dict) changes in ``stored`` (a run's config.json ``train``),
+    beyond :data:`RESUMABLE_CHANGES`; None if none. A setting ``stored`` lacks (a run of an
+    earlier version of ncf) counts as its default, the behaviour that version had; one only
+    ``stored`` has (a later version's) is not compared."""
+    asked = json.loads(json.dumps(asked))  # tuples → lists, as stored
+    defaults = json.loads(json.dumps(asdict(TrainConfig(dataset="", split="", obj_ids=(), out=""))))
 
-    def first_change(old: Any, new: Any, key: str) -> tuple[str, Any, Any] | None:
-        if isinstance(old, dict) and isinstance(new, dict):
-            for name in sorted(old.keys() & new.keys()):
-                change = first_change(old[name], new[name], f"{key}.{name}")
+    def first_change(old: Any, new: Any, default: Any, key: str) -> tuple[str, Any, Any] | None:
+        if isinstance(new, dict) and isinstance(old, dict) and isinstance(default, dict):
+            for name in sorted(new.keys() & default.keys()):
+                change = first_change(old.get(name, default[name]), new[name], default[name],
+                                      f"{key}.{name}")  # fmt: skip
                 if change:
                     return change
             return None
         return None if old == new else (key, old, new)
 
-    for name in sorted((stored.keys() & asked.keys()) - RESUMABLE_CHANGES):
-        change = first_change(stored[name], asked[name], name)
+    for name in sorted((asked.keys() & defaults.keys()) - RESUMABLE_CHANGES):
+        change = first_change(stored.get(name, defaults[name]), asked[name], defaults[name], name)
         if change:
-            key, old, new = change
-            raise DataError(Path(path) / CONFIG, f"train.{key}",
-                            f"the run was trained with {old!r}, this call asks for {new!r}: "
-                            "resume with the run's settings or train into a new --out")  # fmt: skip
+            return change
+    return None
+
+
+def check_resume(path: str | Path, train: dict[str, Any]) -> None:
+    """DataError naming the first setting of RUN/config.json's training config that ``train``
+    (a ``TrainConfig`` as a dict) changes (:func:`first_training_change`); a folder without a
+    training state (a new run) has nothing to check."""
+    if not (Path(path) / STATE).is_file():
+        return
+    change = first_training_change(Run.read(path).train, train)
+    if change:
+        key, old, new = change
+        raise DataError(Path(path) / CONFIG, f"train.{key}",
+                        f"the run was trained with {old!r}, this call asks for {new!r}: "
+                        "resume with the run's settings or train into a new --out")  # fmt: skip
 
 
 FLOAT16_MAX = float(torch.finfo(torch.float16).max)

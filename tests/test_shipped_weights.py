@@ -21,3 +21,20 @@ def test_every_shipped_run_reads_its_own_models_from_the_shared_folder():
 def test_the_shipped_weights_fit_the_budget():
     total = sum(f.stat().st_size for f in WEIGHTS.rglob("*") if f.is_file())
     assert total <= BUDGET_BYTES
+
+
+def test_every_shipped_run_was_trained_with_the_recipe(tmp_path):
+    """What ``experiments/train_demo_weights.py`` trains is what ships: each run's training
+    settings are its recipe config's, but for those a resumed run may change (where its files
+    are, how long, on what machine)."""
+    import dataclasses
+
+    from ncf.app.demo import training_configs
+    from ncf.runs import first_training_change
+
+    recipe = training_configs(tmp_path / "data", tmp_path / "runs")
+    runs = [run for found in find_runs(WEIGHTS).values() for run in found]
+    assert {run.path.name for run in runs} == set(recipe)
+    for run in runs:
+        asked = dataclasses.asdict(recipe[run.path.name])
+        assert first_training_change(run.train, asked) is None, run.path.name

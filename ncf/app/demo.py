@@ -87,6 +87,11 @@ class DemoRecipe:
     (docs/training.md). ``ncf/weights`` holds the runs trained so far."""
     pose_objects_training: tuple[tuple[int, ObjectTraining], ...] = ((4, THIN_OBJECT),)
     """(obj_id, what its runs change in ``pose``) of the objects not trained with ``pose`` alone."""
+    ncf_near_weight: float = 0.1
+    """λ_n of the NCF runs' near-surface head (``TrainConfig.near_weight``; the baselines have
+    no SDF, so none): trained beside the SDF, it decides which query points are correspondences.
+    With the rest of the recipe unchanged it raised the four-draw AR of the box's, the can's and
+    the ruler's NCF runs and left the pebble's level (docs/training.md §4)."""
     detector: TrainConfig = DETECTOR_TRAINING
     """The detection stage's training."""
 
@@ -138,8 +143,10 @@ def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
         )
         for method in METHODS:
             name = run_name(method, obj_id)
+            near = recipe.ncf_near_weight if method == "ncf" else 0.0
             configs[name] = dataclasses.replace(pose, method=method, obj_ids=(obj_id,),
-                                                out=str(runs / name), **common)  # fmt: skip
+                                                near_weight=near, out=str(runs / name),
+                                                **common)  # fmt: skip
     configs["detector"] = dataclasses.replace(recipe.detector, out=str(runs / "detector"),
                                               **common)  # fmt: skip
     return configs

@@ -97,6 +97,19 @@ def test_the_recipe_gives_the_ruler_points_along_its_rays_and_a_larger_zoom(tmp_
     assert configs["ruler_ncf"].out == str(tmp_path / "runs" / "ruler_ncf")
 
 
+def test_the_recipe_gives_only_the_ncf_runs_a_near_surface_head(tmp_path):
+    from ncf.app.demo import DemoRecipe, training_configs
+
+    configs = training_configs(tmp_path / "data", tmp_path / "runs")
+    for obj in ("pebble", "box", "can", "ruler"):
+        assert configs[f"{obj}_ncf"].near_weight == 0.1
+        assert configs[f"{obj}_bl-full"].near_weight == 0.0  # a baseline refuses a head
+        assert configs[f"{obj}_bl-visib"].near_weight == 0.0
+    assert configs["detector"].near_weight == 0.0
+    paper = training_configs(tmp_path / "data", tmp_path / "runs", DemoRecipe(ncf_near_weight=0))
+    assert paper["box_ncf"].near_weight == 0.0
+
+
 def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
     from types import SimpleNamespace
 
