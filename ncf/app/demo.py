@@ -184,14 +184,17 @@ def find_runs(folder: Path | None = None) -> dict[str, list[Run]]:
 
 
 def recipe_of(runs: list[Run]) -> dict:
-    """The training settings of the runs, for the report; ``preset`` and ``steps`` (the steps
-    the weights actually had) are text, each distinct value of the runs once."""
+    """The training settings of the runs, for the report; ``preset``, ``steps`` (the steps
+    the weights actually had) and ``near_weight`` (λ_n of NCF's near-surface head; "" for none)
+    are text, each distinct value of the runs once."""
     train = runs[0].train
     settings = {"preset": " / ".join(sorted({run.train["preset"] for run in runs}))}
     settings |= {k: train[k] for k in ("batch_size", "lr", "optimizer")}
     settings["roll_deg"] = train.get("roll_deg", 0.0)
     steps = sorted({run.trained_steps() or run.train["steps"] for run in runs})
     settings["steps"] = " / ".join(str(s) for s in steps)
+    near = sorted({run.train.get("near_weight", 0.0) for run in runs})
+    settings["near_weight"] = " / ".join(f"{w:g}" for w in near) if any(near) else ""
     return settings
 
 

@@ -253,8 +253,13 @@ def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: di
                 f"the targets occluded; models: {trained['preset']} preset, batch "
                 f"{trained['batch_size']} ({trained['optimizer']}, lr {trained['lr']:g}{roll}) "
                 f"on {recipe.train_images} synthetic images")  # fmt: skip
+    def head(trained: dict) -> str:
+        weight = trained.get("near_weight", "")
+        return f", near-surface head λ_n {weight}" if weight else ""
+
     have = "; ".join(f"{name}: objects {', '.join(map(str, sorted(m.estimators)))}, "
-                     f"{m.trained['steps']} steps" for name, m in methods.items())  # fmt: skip
+                     f"{m.trained['steps']} steps{head(m.trained)}"
+                     for name, m in methods.items())  # fmt: skip
     scored = ("all targets" if scored_objects is None else
               f"the targets of objects {', '.join(map(str, scored_objects))} (those every "
               f"method has a model for)")  # fmt: skip

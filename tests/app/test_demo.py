@@ -13,6 +13,11 @@ def test_demo_pipeline_writes_a_report(tiny_run, tiny_baseline_run, tmp_path):
     shutil.copytree(tiny_baseline_run, runs / "bl-visib_obj01")
     config = runs / "bl-full_obj01" / "config.json"  # the same network stands in for BL-full
     config.write_text(config.read_text().replace('"method": "bl-visib"', '"method": "bl-full"'))
+    # the NCF run as if trained with the head: the report reads the training settings only
+    ncf_config = runs / "ncf_obj01" / "config.json"
+    content = json.loads(ncf_config.read_text())
+    content["train"]["near_weight"] = 0.1
+    ncf_config.write_text(json.dumps(content))
     lines = []
     result = run_demo(tmp_path / "demo", recipe=DemoRecipe(test_images=3), runs_dir=runs,
                       workers=1, say=lines.append)  # fmt: skip
@@ -31,6 +36,7 @@ def test_demo_pipeline_writes_a_report(tiny_run, tiny_baseline_run, tmp_path):
     assert targets and {t["obj_id"] for t in targets} == {1}
     assert any("targets of objects [1]" in line for line in lines)
     assert "Scored: the targets of objects 1 (those every method has a model for)" in page
+    assert page.count("near-surface head λ_n 0.1") == 1  # NCF's, not the baselines'
 
 
 def test_runs_are_found_by_their_config_not_their_name(tiny_run, tiny_baseline_run, tmp_path):
@@ -124,3 +130,8 @@ def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
     assert settings["preset"] == "zoom / zoom-96"
     assert settings["steps"] == "7500 / 20000"
     assert settings["lr"] == 1e-3 and settings["roll_deg"] == 180.0
+    assert settings["near_weight"] == ""  # runs from before the head: none
+    headed = run("zoom", 20_000)
+    headed.train["near_weight"] = 0.1
+    assert recipe_of([headed, run("zoom", 20_000)])["near_weight"] == "0 / 0.1"
+    assert recipe_of([headed])["near_weight"] == "0.1"
