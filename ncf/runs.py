@@ -315,6 +315,14 @@ def checkpoint_step(path: str | Path) -> int | None:
         return None
 
 
+def _filled(stored: Any, default: Any) -> Any:
+    """``stored`` with the settings it lacks (at any depth) taken from ``default``; settings
+    ``default`` does not know (a later version's) are dropped."""
+    if not (isinstance(stored, dict) and isinstance(default, dict)):
+        return stored
+    return {key: _filled(stored.get(key, value), value) for key, value in default.items()}
+
+
 def first_training_change(stored: dict[str, Any], asked: dict[str, Any]
                           ) -> tuple[str, Any, Any] | None:  # fmt: skip
     """(dotted key, stored value, asked value) of the first training setting (in key order) that
@@ -324,19 +332,19 @@ def first_training_change(stored: dict[str, Any], asked: dict[str, Any]
     ``stored`` has (a later version's) is not compared."""
     asked = json.loads(json.dumps(asked))  # tuples → lists, as stored
     defaults = json.loads(json.dumps(asdict(TrainConfig(dataset="", split="", obj_ids=(), out=""))))
+    stored = _filled(stored, defaults)
 
-    def first_change(old: Any, new: Any, default: Any, key: str) -> tuple[str, Any, Any] | None:
-        if isinstance(new, dict) and isinstance(old, dict) and isinstance(default, dict):
-            for name in sorted(new.keys() & default.keys()):
-                change = first_change(old.get(name, default[name]), new[name], default[name],
-                                      f"{key}.{name}")  # fmt: skip
+    def first_change(old: Any, new: Any, key: str) -> tuple[str, Any, Any] | None:
+        if isinstance(old, dict) and isinstance(new, dict):
+            for name in sorted(old.keys() & new.keys()):
+                change = first_change(old[name], new[name], f"{key}.{name}")
                 if change:
                     return change
             return None
         return None if old == new else (key, old, new)
 
-    for name in sorted((asked.keys() & defaults.keys()) - RESUMABLE_CHANGES):
-        change = first_change(stored.get(name, defaults[name]), asked[name], defaults[name], name)
+    for name in sorted((stored.keys() & asked.keys()) - RESUMABLE_CHANGES):
+        change = first_change(stored[name], asked[name], name)
         if change:
             return change
     return None

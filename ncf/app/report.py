@@ -253,8 +253,9 @@ def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: di
                 f"the targets occluded; models: {trained['preset']} preset, batch "
                 f"{trained['batch_size']} ({trained['optimizer']}, lr {trained['lr']:g}{roll}) "
                 f"on {recipe.train_images} synthetic images")  # fmt: skip
+
     def head(trained: dict) -> str:
-        weight = trained.get("near_weight", "")
+        weight = trained["near_weight"]  # recipe_of's text: "" for none
         return f", near-surface head λ_n {weight}" if weight else ""
 
     have = "; ".join(f"{name}: objects {', '.join(map(str, sorted(m.estimators)))}, "
