@@ -366,4 +366,7 @@ class InferenceConfig:
     """Zoom mode: query voxel edge = diameter / this (None: the run's)."""
     detection_threshold: float | None = None
     """Detector runs: heatmap peaks below this score are no detections (None: the run's)."""
+    near_probability: float = 0.5
+    """NCF runs with a near-surface head: a query point can be a correspondence only where the
+    head's P(|s| < δ) exceeds this."""
 

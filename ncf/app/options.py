@@ -43,7 +43,7 @@ MAXIMUM: dict[str, float] = {
     "partial_view_share": 1.0, "ground_plane_share": 1.0, "photo_share": 1.0, "blur_share": 1.0,
     "fill": 1.0, "detection_threshold": 1.0,
 }  # fmt: skip
-OPEN_UNIT = {"confidence"}
+OPEN_UNIT = {"confidence", "near_probability"}
 """Fields that must lie strictly between 0 and 1."""
 
 METAVARS = {int: "INTEGER", float: "NUMBER", str: "TEXT"}

@@ -140,7 +140,8 @@ class NcfEstimator(NetworkEstimator):
             chunk = torch.from_numpy(pts_cam[start : start + self.config.chunk]).to(self.device)
             with self.autocast():
                 out = self.model.query(maps, chunk[None].float())
-            sdf.append(out.gated_sdf(self.cfg.loss.sdf_scale)[0].float().cpu().numpy())
+            gated = out.gated_sdf(self.cfg.loss.sdf_scale, self.config.near_probability)
+            sdf.append(gated[0].float().cpu().numpy())
             coords.append(out.coords[0].float().cpu().numpy())
             inside.append(out.inside[0].cpu().numpy())
         if not sdf:

@@ -112,7 +112,8 @@ class ZoomNcfEstimator(NetworkEstimator):
             d_t = torch.from_numpy(depth[part].astype(np.float32))[None].to(self.device)
             with self.autocast():
                 out = self.model.query(maps, uv_t, d_t, scale, obj)
-            sdf.append(out.gated_sdf(self.cfg.loss.sdf_scale)[0].float().cpu().numpy())
+            gated = out.gated_sdf(self.cfg.loss.sdf_scale, self.config.near_probability)
+            sdf.append(gated[0].float().cpu().numpy())
             coords.append(out.coords[0].float().cpu().numpy())
             inside.append(out.inside[0].cpu().numpy() & (pts_zoom[part, 2] > 0))
         if not sdf:

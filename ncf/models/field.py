@@ -10,6 +10,7 @@ correspondence and the SDF of "far outside".
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -36,14 +37,15 @@ class FieldOutput:
         near = None if self.near is None else self.near.float()
         return FieldOutput(self.sdf.float(), self.coords.float(), self.inside, near)
 
-    def gated_sdf(self, far_mm: float) -> torch.Tensor:
+    def gated_sdf(self, far_mm: float, near_probability: float = 0.5) -> torch.Tensor:
         """sdf, pushed to ±``far_mm`` (its own sign) where the near-surface head says the point
-        is not near the surface (P ≤ ½): what inference selects correspondences and draws
-        surfaces from. Without a head, sdf itself."""
+        is not near the surface (P(|s| < δ) ≤ ``near_probability``): what inference selects
+        correspondences and draws surfaces from. Without a head, sdf itself."""
         if self.near is None:
             return self.sdf
         far = torch.where(self.sdf < 0, -far_mm, far_mm).to(self.sdf.dtype)
-        return torch.where(self.near > 0, self.sdf, far)
+        return torch.where(self.near > math.log(near_probability / (1.0 - near_probability)),
+                           self.sdf, far)  # fmt: skip
 
 
 def field_channels(loss: LossConfig) -> int:

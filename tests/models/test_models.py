@@ -256,4 +256,7 @@ def test_a_near_surface_head_adds_one_output_per_object_and_gates_the_sdf():
     gated = FieldOutput(sdf, torch.zeros(1, 3, 3), torch.ones(1, 3, dtype=torch.bool),
                         near=torch.tensor([[-0.5, -3.0, 4.0]]))  # fmt: skip
     assert gated.gated_sdf(50.0).tolist() == [[-50.0, 50.0, 3.0]]  # far, keeping the sign
+    # P = σ(logit): σ(−0.5) ≈ 0.38, σ(−3) ≈ 0.047, σ(4) ≈ 0.982
+    assert gated.gated_sdf(50.0, near_probability=0.3).tolist() == [[-1.0, 50.0, 3.0]]
+    assert gated.gated_sdf(50.0, near_probability=0.99).tolist() == [[-50.0, 50.0, 50.0]]
     assert FieldOutput(sdf, None, None).gated_sdf(50.0) is sdf
