@@ -1,6 +1,7 @@
 """One lever on the recipe: a demo NCF run (``DemoRecipe``, as ``train_demo_weights.py``
 trains it) with another λ_n for its near-surface head (``--near-weight``; the recipe's is 0.1,
-0 is the paper's field without the head), into outputs/levers/RUN_near. The learning curve
+0 is the paper's field without the head), into outputs/levers/RUN_near (or ``--out``: another
+weight's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
 views and seconds) sits beside the shipped run's, ncf/weights/RUN/val.csv; ``run_draws.sh``
 scores it on the four test draws and ``experiments/near_surface.py`` places its
@@ -10,6 +11,8 @@ correspondences against the GT. The head was measured with it before it joined t
 
     experiments/demo_data.sh                                         # the training data (once)
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 1 [--steps N]
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py ruler_ncf --weight 0.3 \
+        --out outputs/levers/ruler_ncf_near0.3
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -33,17 +36,19 @@ def main() -> None:
     parser.add_argument("run", help="an NCF run of the recipe, e.g. box_ncf")
     parser.add_argument("--weight", type=float, required=True, help="λ_n (the recipe's: 0.1)")
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
+    parser.add_argument("--out", type=Path, default=None, help="default: outputs/levers/RUN_near")
     args = parser.parse_args()
     configs = training_configs(DATA, RUNS)
     if args.run not in configs or configs[args.run].method != "ncf":
         names = ", ".join(n for n, c in configs.items() if c.method == "ncf")
         parser.error(f"not an NCF run of the recipe: {args.run} (one of {names})")
     cfg = configs[args.run]
-    cfg = dataclasses.replace(cfg, near_weight=args.weight, out=str(RUNS / f"{args.run}_near"),
+    out = args.out or RUNS / f"{args.run}_near"
+    cfg = dataclasses.replace(cfg, near_weight=args.weight, out=str(out),
                               steps=args.steps or cfg.steps)  # fmt: skip
 
     def show(log) -> None:
-        print(f"\r{args.run}_near: {log.step}/{cfg.steps}", end="", flush=True)
+        print(f"\r{cfg.out}: {log.step}/{cfg.steps}", end="", flush=True)
 
     try:
         train(cfg, resume=True, progress=show)
