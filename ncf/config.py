@@ -29,6 +29,7 @@ Device = Literal["auto", "cpu", "cuda"]
 OptimizerName = Literal["rmsprop", "adam", "adamw"]
 Schedule = Literal["constant", "cosine"]
 DepthInput = Literal["standardized", "raw"]
+NearTest = Literal["head-and-sdf", "head"]
 
 
 @dataclass(frozen=True)
@@ -369,4 +370,7 @@ class InferenceConfig:
     near_probability: float = 0.5
     """NCF runs with a near-surface head: a query point can be a correspondence only where the
     head's P(|s| < δ) exceeds this."""
+    near_test: NearTest = "head-and-sdf"
+    """NCF runs with a near-surface head: a correspondence needs the head's P above
+    near_probability and |s| < δ (head-and-sdf), or the head alone (head)."""
 

@@ -133,14 +133,14 @@ class NcfEstimator(NetworkEstimator):
     def field(self, maps: torch.Tensor, pts_cam: np.ndarray, obj_id: int
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
         """The field at (N, 3) camera points, mm, in chunks: sdf (N,) mm (far where a near-surface
-        head says so: :meth:`FieldOutput.gated_sdf`), coords (N, 3) mm in
+        head says so: :meth:`FieldOutput.correspondence_sdf`), coords (N, 3) mm in
         the object frame, inside (N,) bool (projects into the reference image)."""
         sdf, coords, inside = [], [], []
         for start in range(0, len(pts_cam), self.config.chunk):
             chunk = torch.from_numpy(pts_cam[start : start + self.config.chunk]).to(self.device)
             with self.autocast():
                 out = self.model.query(maps, chunk[None].float())
-            gated = out.gated_sdf(self.cfg.loss.sdf_scale, self.config.near_probability)
+            gated = out.correspondence_sdf(self.cfg.loss, self.config)
             sdf.append(gated[0].float().cpu().numpy())
             coords.append(out.coords[0].float().cpu().numpy())
             inside.append(out.inside[0].cpu().numpy())

@@ -100,7 +100,7 @@ class ZoomNcfEstimator(NetworkEstimator):
     def field(self, maps: torch.Tensor, zoom: Zoom, pts_zoom: np.ndarray, obj_id: int
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
         """The field at (N, 3) zoom-frame points, mm, in chunks: sdf (N,) mm (far where a
-        near-surface head says so: :meth:`FieldOutput.gated_sdf`), coords (N, 3) mm
+        near-surface head says so: :meth:`FieldOutput.correspondence_sdf`), coords (N, 3) mm
         in the object frame, inside (N,) bool (projects into the zoom)."""
         uv, depth = zoom_inputs(zoom, np.asarray(pts_zoom, np.float64))
         scale = torch.tensor([zoom_scale(zoom)], dtype=torch.float32, device=self.device)
@@ -112,7 +112,7 @@ class ZoomNcfEstimator(NetworkEstimator):
             d_t = torch.from_numpy(depth[part].astype(np.float32))[None].to(self.device)
             with self.autocast():
                 out = self.model.query(maps, uv_t, d_t, scale, obj)
-            gated = out.gated_sdf(self.cfg.loss.sdf_scale, self.config.near_probability)
+            gated = out.correspondence_sdf(self.cfg.loss, self.config)
             sdf.append(gated[0].float().cpu().numpy())
             coords.append(out.coords[0].float().cpu().numpy())
             inside.append(out.inside[0].cpu().numpy() & (pts_zoom[part, 2] > 0))

@@ -17,7 +17,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ncf.config import CameraConfig, FieldConfig, LossConfig, ModelConfig
+from ncf.config import CameraConfig, FieldConfig, InferenceConfig, LossConfig, ModelConfig
 from ncf.models.hourglass import StackedHourglass
 
 
@@ -37,15 +37,33 @@ class FieldOutput:
         near = None if self.near is None else self.near.float()
         return FieldOutput(self.sdf.float(), self.coords.float(), self.inside, near)
 
-    def gated_sdf(self, far_mm: float, near_probability: float = 0.5) -> torch.Tensor:
+    def gated_sdf(self, far_mm: float, near_probability: float = 0.5,
+                  head_alone_delta: float | None = None) -> torch.Tensor:  # fmt: skip
         """sdf, pushed to ±``far_mm`` (its own sign) where the near-surface head says the point
         is not near the surface (P(|s| < δ) ≤ ``near_probability``): what inference selects
-        correspondences and draws surfaces from. Without a head, sdf itself."""
+        correspondences and draws surfaces from. Without a head, sdf itself. With
+        ``head_alone_delta`` (δ, mm) the head alone decides: where it says near, sdf is also
+        clamped just inside ±δ (its sign kept), so that the test |s| < δ passes there."""
         if self.near is None:
             return self.sdf
         far = torch.where(self.sdf < 0, -far_mm, far_mm).to(self.sdf.dtype)
+        near = self.sdf
+        if head_alone_delta is not None:
+            inner = head_alone_delta * (1.0 - HEAD_ALONE_MARGIN)
+            near = self.sdf.clamp(-inner, inner)
         return torch.where(self.near > math.log(near_probability / (1.0 - near_probability)),
-                           self.sdf, far)  # fmt: skip
+                           near, far)  # fmt: skip
+
+    def correspondence_sdf(self, loss: LossConfig, inference: InferenceConfig) -> torch.Tensor:
+        """:meth:`gated_sdf` as the inference settings ask for it (``near_probability``,
+        ``near_test``), with the run's δ (``sdf_clamp``) and far value (``sdf_scale``)."""
+        head_alone = loss.sdf_clamp if inference.near_test == "head" else None
+        return self.gated_sdf(loss.sdf_scale, inference.near_probability, head_alone)
+
+
+HEAD_ALONE_MARGIN = 2.0**-6
+"""How far inside ±δ (a share of δ) the head alone puts its near points: still below δ after
+rounding to bfloat16 (8 significant bits), the precision the field may run at."""
 
 
 def field_channels(loss: LossConfig) -> int:

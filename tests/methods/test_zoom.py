@@ -9,7 +9,7 @@ import torch
 
 from ncf.bop import BopDataset
 from ncf.bop.detections import Detection
-from ncf.config import TrainConfig, ZoomSampleConfig, preset
+from ncf.config import InferenceConfig, TrainConfig, ZoomSampleConfig, preset
 from ncf.datasets.zoom import ZoomFieldExamples, ZoomJitter, ZoomPixelExamples
 from ncf.errors import DataError
 from ncf.inference.detections import GtDetections
@@ -132,6 +132,32 @@ def test_a_zoom_run_estimates_each_box(zoom_run, toy_root):
                 np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-5)
     (none,) = estimator.estimate(rgb, K, 1, boxes=[])
     assert not none.has_pose and none.reason == "no detection of the object"
+
+
+def test_the_head_alone_makes_correspondences_where_the_sdf_says_far(toy_root, tmp_path):
+    """A field whose SDF says "far" (ŝ ≈ 38 mm > δ) and whose head says "near" at every point:
+    head-and-sdf keeps no correspondence, the head alone every point its search reaches."""
+    out = tmp_path / "headed"
+    train(zoom_config(toy_root, out, steps=2, near_weight=0.1))
+    data = BopDataset(toy_root)
+    scene = data.scene("test", 1)
+    im_id = scene.im_ids[0]
+    rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
+    boxes = [b for b in GtDetections(data, "test").detect(1, im_id, rgb, K)[0] if b.obj_id == 1]
+    found = {}
+    for test in ("head-and-sdf", "head"):
+        estimator = load_estimator(out, config=InferenceConfig(near_test=test, zoom_refine=0))
+        output = estimator.model.field.layers[-1]
+        with torch.no_grad():  # each object's 5 channels: the SDF first, the head's logit last
+            output.bias[0::5] = 1.0  # tanh(1) · 50 mm
+            output.bias[4::5] = 20.0
+        (found[test],) = estimator.estimate(rgb, K, 1, boxes=boxes[:1],
+                                            return_correspondences=True)  # fmt: skip
+    assert found["head-and-sdf"].num_correspondences == 0
+    alone = found["head"]
+    assert alone.num_correspondences > 100 and alone.has_pose
+    assert (np.abs(alone.correspondences.sdf) < 5.0).all()  # inside δ, its sign kept
+    assert (alone.correspondences.sdf > 0).all()
 
 
 def test_a_planted_zoom_field_gives_the_exact_pose(zoom_run, toy_root):

@@ -7,7 +7,7 @@ import torch
 import torch.nn.functional as F
 
 import ncf.models.losses as losses
-from ncf.config import LossConfig, preset
+from ncf.config import InferenceConfig, LossConfig, preset
 from ncf.geometry import symmetry_transforms
 from ncf.models.field import NCF, FieldOutput, normalized_depth, project_reference, sample_features
 from ncf.models.hourglass import StackedHourglass
@@ -260,3 +260,21 @@ def test_a_near_surface_head_adds_one_output_per_object_and_gates_the_sdf():
     assert gated.gated_sdf(50.0, near_probability=0.3).tolist() == [[-1.0, 50.0, 3.0]]
     assert gated.gated_sdf(50.0, near_probability=0.99).tolist() == [[-50.0, 50.0, 50.0]]
     assert FieldOutput(sdf, None, None).gated_sdf(50.0) is sdf
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.bfloat16])
+def test_the_head_alone_makes_correspondences_of_its_near_points_whatever_the_sdf(dtype):
+    delta = LossConfig().sdf_clamp  # 5 mm
+    sdf = torch.tensor([[-30.0, -2.0, 4.9, 30.0, 3.0]], dtype=dtype)
+    out = FieldOutput(sdf, torch.zeros(1, 5, 3), torch.ones(1, 5, dtype=torch.bool),
+                      near=torch.tensor([[2.0, 2.0, 2.0, 2.0, -2.0]], dtype=dtype))  # fmt: skip
+    loss = LossConfig(near_weight=0.1)
+    both = out.correspondence_sdf(loss, InferenceConfig()).float()
+    alone = out.correspondence_sdf(loss, InferenceConfig(near_test="head")).float()
+    far = loss.sdf_scale
+    assert both[0, [0, 3, 4]].tolist() == [-30.0, 30.0, far]  # the head's "far" only at the last
+    assert (both.abs() < delta).tolist() == [[False, True, True, False, False]]
+    # the head alone: its near points pass |s| < δ, their sign kept, ŝ inside δ untouched
+    assert (alone.abs() < delta).tolist() == [[True, True, True, True, False]]
+    assert alone[0, 0] < 0 < alone[0, 3] and alone[0, 3] > delta * 0.95
+    assert alone[0, 1:3].tolist() == both[0, 1:3].tolist() and alone[0, 4] == far
