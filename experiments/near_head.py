@@ -1,7 +1,7 @@
 """One lever on the recipe: a demo NCF run (``DemoRecipe``, as ``train_demo_weights.py``
 trains it) with another λ_n for its near-surface head (``--near-weight``; the recipe's is 0.1,
-0 is the paper's field without the head), into outputs/levers/RUN_near (or ``--out``: another
-weight's run beside it). The learning curve
+0 is the paper's field without the head; ``--delta``: the head's own δ), into
+outputs/levers/RUN_near (or ``--out``: another setting's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
 views and seconds) sits beside the shipped run's, ncf/weights/RUN/val.csv; ``run_draws.sh``
 scores it on the four test draws and ``experiments/near_surface.py`` places its
@@ -13,6 +13,8 @@ correspondences against the GT. The head was measured with it before it joined t
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 1 [--steps N]
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py ruler_ncf --weight 0.3 \
         --out outputs/levers/ruler_ncf_near0.3
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --delta 2.5 --out outputs/levers/box_ncf_near-delta2.5    # the head's own δ, mm
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -35,6 +37,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", help="an NCF run of the recipe, e.g. box_ncf")
     parser.add_argument("--weight", type=float, required=True, help="λ_n (the recipe's: 0.1)")
+    parser.add_argument("--delta", type=float, default=None,
+                        help="the head's own δ, mm (default: the SDF's, 5)")
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/levers/RUN_near")
     args = parser.parse_args()
@@ -44,7 +48,7 @@ def main() -> None:
         parser.error(f"not an NCF run of the recipe: {args.run} (one of {names})")
     cfg = configs[args.run]
     out = args.out or RUNS / f"{args.run}_near"
-    cfg = dataclasses.replace(cfg, near_weight=args.weight, out=str(out),
+    cfg = dataclasses.replace(cfg, near_weight=args.weight, near_delta=args.delta, out=str(out),
                               steps=args.steps or cfg.steps)  # fmt: skip
 
     def show(log) -> None:

@@ -91,6 +91,9 @@ class LossConfig:
     clamped L1 of L_s is flat over [−δ, δ] for a point that may lie on either side, so ŝ stays
     where it starts (0, "on the surface") wherever the field cannot tell inside from outside
     (docs/training.md §4)."""
+    near_delta: float | None = None
+    """The near-surface head's own δ, mm: its target is |s| < this (None: sdf_clamp, the SDF's
+    δ). The coordinates are still supervised, and correspondences still need |ŝ| < sdf_clamp."""
 
 
 @dataclass(frozen=True)
@@ -328,6 +331,9 @@ class TrainConfig:
     near_weight: float = 0.0
     """NCF: λ_n of a near-surface head, P(|s| < δ) by binary cross-entropy, which test-time
     correspondences also need above one half (0: none, the paper; LossConfig.near_weight)."""
+    near_delta: float | None = None
+    """NCF with a near-surface head: the head's own δ in mm, its target |s| < this (None: the
+    SDF's δ; LossConfig.near_delta)."""
     samples: SampleConfig = dataclasses.field(default_factory=SampleConfig)
     """Full-image query points per training image (the paper's counts by default)."""
     zoom_samples: ZoomSampleConfig = dataclasses.field(default_factory=ZoomSampleConfig)

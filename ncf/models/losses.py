@@ -1,5 +1,6 @@
 """The NCF training loss (paper eq. 3–5, docs/design.md): L = L_y + λ·L_s, summed over stacks
-(+ λ_n·L_n with a near-surface head: the binary cross-entropy of its logit against |s| < δ).
+(+ λ_n·L_n with a near-surface head: the binary cross-entropy of its logit against |s| < δ, or
+|s| < its own δ, ``LossConfig.near_delta``).
 
 L_y = min over symmetry transforms S of (1/N) Σ 1(|ψ(x_i)| < δ) · Huber(y_i, ȳ_i^S), on normalised
 object coordinates (the Huber of R̄·y + t̄ against x, up to the rotation-invariant scale);
@@ -192,6 +193,8 @@ def ncf_loss(
         coords_sym: normalised GT coordinates under each symmetry.
     """
     near = (sdf_gt.abs() < cfg.sdf_clamp).to(sdf_gt.dtype)  # (B, N)
+    head_delta = cfg.sdf_clamp if cfg.near_delta is None else cfg.near_delta
+    head_target = (sdf_gt.abs() < head_delta).to(sdf_gt.dtype)
     clamp = cfg.sdf_clamp / cfg.sdf_scale
     target_sdf = (sdf_gt / cfg.sdf_scale).clamp(-clamp, clamp)
     coords_total = sdf_total = near_total = 0.0
@@ -199,6 +202,6 @@ def ncf_loss(
         coords_total = coords_total + symmetric_huber(out.coords, coords_sym, near, cfg.huber_delta)
         sdf_total = sdf_total + clamped_l1(out.sdf / cfg.sdf_scale, target_sdf, clamp).mean()
         if out.near is not None and cfg.near_weight > 0:
-            near_total = near_total + F.binary_cross_entropy_with_logits(out.near, near)
+            near_total = near_total + F.binary_cross_entropy_with_logits(out.near, head_target)
     total = coords_total + cfg.sdf_weight * sdf_total + cfg.near_weight * near_total
     return LossTerms(total=total, coords=coords_total, sdf=sdf_total)

@@ -156,11 +156,14 @@ def train(
     if world > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     model_cfg = preset(cfg.preset)
+    if cfg.near_delta is not None and cfg.near_weight <= 0:
+        raise DataError("--near-delta", None, "a head's own δ needs a head (--near-weight > 0)")
     if cfg.near_weight > 0:
         if cfg.method != "ncf":
             why = f"a near-surface head is NCF's, not {cfg.method}'s"
             raise DataError("--near-weight", None, why)
-        loss = dataclasses.replace(model_cfg.loss, near_weight=cfg.near_weight)
+        loss = dataclasses.replace(model_cfg.loss, near_weight=cfg.near_weight,
+                                   near_delta=cfg.near_delta)  # fmt: skip
         model_cfg = dataclasses.replace(model_cfg, loss=loss)
     method = method_of(cfg.method, model_cfg)
     check_objects(cfg, method.multi_object)

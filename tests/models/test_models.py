@@ -238,6 +238,13 @@ def test_the_near_surface_head_adds_its_weighted_cross_entropy():
     # Without a weight the head is not trained (and without a head nothing changes).
     off = ncf_loss([pred], torch.tensor([[2.0, 40.0]]), targets, LossConfig())
     assert off.total.item() == pytest.approx(off.coords.item() + off.sdf.item())
+    # The head's own δ, 1 mm: point 0 (|2| mm) is not near for the head any more; the
+    # coordinates (supervised within the SDF's δ) and the SDF term do not change.
+    tight = ncf_loss([pred], torch.tensor([[2.0, 40.0]]), targets,
+                     dataclasses.replace(cfg, near_delta=1.0))  # fmt: skip
+    bce_tight = (math.log(1 + math.exp(2.0)) + math.log(1 + math.exp(1.0))) / 2
+    assert tight.coords.item() == pytest.approx(terms.coords.item())
+    assert tight.total.item() == pytest.approx(terms.coords.item() + 0.01 + 0.5 * bce_tight)
 
 
 def test_a_near_surface_head_adds_one_output_per_object_and_gates_the_sdf():

@@ -169,6 +169,17 @@ def test_a_full_image_preset_trains_one_object(toy_root, tmp_path):
         train(config(toy_root, tmp_path / "det", method="detector"))
 
 
+def test_a_heads_own_delta_needs_a_head_and_the_run_keeps_it(toy_root, tmp_path):
+    from ncf.runs import Run
+
+    with pytest.raises(DataError, match="--near-delta"):
+        train(config(toy_root, tmp_path / "headless", near_delta=2.0))
+    assert not (tmp_path / "headless").exists()  # refused before anything is written
+    train(config(toy_root, tmp_path / "headed", steps=1, near_weight=0.1, near_delta=2.0))
+    loss = Run.read(tmp_path / "headed").model.loss
+    assert (loss.near_weight, loss.near_delta, loss.sdf_clamp) == (0.1, 2.0, 5.0)
+
+
 @pytest.mark.parametrize("native", [True, False])
 def test_auto_precision_is_bf16_only_where_native_and_the_run_records_it(
     toy_root, tmp_path, monkeypatch, native
