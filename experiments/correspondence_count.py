@@ -24,10 +24,12 @@ def setting(text: str) -> tuple[str, object]:
     names = {f.name for f in dataclasses.fields(InferenceConfig)}
     if name not in names or not value:
         raise argparse.ArgumentTypeError(f"not FIELD=VALUE of InferenceConfig: {text}")
-    try:
-        return name, float(value) if "." in value else int(value)
-    except ValueError:
-        return name, value
+    for kind in (int, float):
+        try:
+            return name, kind(value)
+        except ValueError:
+            pass
+    return name, value
 
 
 def images_showing(data: BopDataset, split: str, obj_id: int):
