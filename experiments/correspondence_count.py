@@ -38,10 +38,10 @@ def images_showing(data: BopDataset, split: str, obj_id: int):
     for scene_id in data.scene_ids(split):
         scene = data.scene(split, scene_id)
         for im_id in scene.im_ids:
-            rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
-            boxes = [b for b in boxes_of.detect(scene_id, im_id, rgb, K)[0] if b.obj_id == obj_id]
-            if boxes:
-                yield rgb, K, boxes
+            K = scene.camera[im_id].K
+            boxes = [b for b in boxes_of.detect(scene_id, im_id, None, K)[0] if b.obj_id == obj_id]
+            if boxes:  # GT boxes need no pixels: read only the images that show the object
+                yield scene.load_rgb(im_id), K, boxes
 
 
 def main() -> None:

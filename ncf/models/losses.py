@@ -193,8 +193,7 @@ def ncf_loss(
         coords_sym: normalised GT coordinates under each symmetry.
     """
     near = (sdf_gt.abs() < cfg.sdf_clamp).to(sdf_gt.dtype)  # (B, N)
-    head_delta = cfg.sdf_clamp if cfg.near_delta is None else cfg.near_delta
-    head_target = (sdf_gt.abs() < head_delta).to(sdf_gt.dtype)
+    head_target = near if cfg.near_delta is None else (sdf_gt.abs() < cfg.near_delta).to(near.dtype)
     clamp = cfg.sdf_clamp / cfg.sdf_scale
     target_sdf = (sdf_gt / cfg.sdf_scale).clamp(-clamp, clamp)
     coords_total = sdf_total = near_total = 0.0
