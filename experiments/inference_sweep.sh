@@ -6,9 +6,11 @@
 #   experiments/inference_sweep.sh OBJ_ID [METHOD] [SETTING ...]
 #   experiments/inference_sweep.sh 4                   # the ruler's NCF, the default sweep
 #   experiments/inference_sweep.sh 4 ncf "--zoom-cells 48"
+#   RUN=outputs/levers/box_ncf_near-delta2.5 experiments/inference_sweep.sh 2 ncf \
+#       "--near-probability 0.2"                    # a lever's run instead of the shipped one
 # METHOD: ncf (default), bl-full or bl-visib. A SETTING is a quoted string of `ncf estimate`
 # options; the defaults' row comes first. Each estimate's CSV is kept, so a rerun rescores it.
-# → outputs/sweep/<method>_obj<id>.md
+# → outputs/sweep/<method>_obj<id>.md (with RUN: outputs/sweep/<run name>_obj<id>.md)
 set -euo pipefail
 # shellcheck source=experiments/draw_common.sh
 source "$(dirname "$0")/draw_common.sh"
@@ -16,13 +18,15 @@ obj=$1
 method=${2:-ncf}
 shift $(( $# > 1 ? 2 : 1 ))
 names=([1]=pebble [2]=box [3]=can [4]=ruler)
-run=ncf/weights/${names[$obj]}_$method
+run=${RUN:-ncf/weights/${names[$obj]}_$method}
+name=$method
+[ -n "${RUN:-}" ] && name=$(basename "$RUN")
 demo=outputs/tune3
 data=$demo/data
 split=test3
 [ -d "$data/$split" ] || OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} .venv/bin/ncf demo --out "$demo" \
     --test-seed 3 --workers 1
-out=outputs/sweep/${method}_obj$obj
+out=outputs/sweep/${name}_obj$obj
 mkdir -p "$out"
 targets=$out/targets.json
 object_targets "$data/${split}_targets_bop19.json" "$obj" "$targets"
@@ -31,8 +35,8 @@ if [ $# -eq 0 ]; then
         "--threshold-mm 30" "--zoom-refine 2" "--zoom-depth-extent 1.5"
 fi
 set -- "" "$@"  # the defaults' row first: what every other row is read against
-table=outputs/sweep/${method}_obj$obj.md
-echo "| ${names[$obj]}, $method: setting | AR, own detector | AR, GT boxes | s / image (own) |" > "$table"
+table=outputs/sweep/${name}_obj$obj.md
+echo "| ${names[$obj]}, $name: setting | AR, own detector | AR, GT boxes | s / image (own) |" > "$table"
 echo "|---|---|---|---|" >> "$table"
 for setting in "$@"; do
     slug=$(echo "${setting:-default}" | tr -c 'a-z0-9.\n' '-' | sed 's/^-*//')
