@@ -4,7 +4,7 @@ with |ŝ| < δ) placed against the GT, and the AR of the pose Kabsch-RANSAC fits
 of them.
 
     OMP_NUM_THREADS=1 .venv/bin/python experiments/near_surface.py outputs/demo 2 \\
-        ncf/weights/box_ncf
+        ncf/weights/box_ncf [--share 0.14]
 
 One thread, as the numbers in docs/training.md §4 were made: float sums in another order move
 a few correspondences (two threads: the box's "all" 0.637 instead of 0.644).
@@ -28,7 +28,10 @@ object's targets) for these selections:
 - ``PnP on projections``: PnP-RANSAC on the query points' pixels and their coordinates (the
   coordinates right where the depth is wrong);
 - ``visible (oracle)``: only the points at the GT visible surface, an upper bound of what
-  selecting the field's correspondences can give.
+  selecting the field's correspondences can give;
+- with ``--share F``, ``a random F of all`` and ``a random F of the visible (oracle)``: what
+  fewer correspondences cost by their number alone (the same points, thinned at random, seed 0),
+  to read a run that keeps fewer against one that keeps more.
 
 One field evaluation per target (~1 s on one core); the draw's data/ must hold depth/ and
 mask_visib/ (``ncf demo`` writes them).
@@ -117,6 +120,22 @@ SELECTIONS = (
 )  # fmt: skip
 
 
+def random_share(candidates: np.ndarray, share: float, rng: np.random.Generator) -> np.ndarray:
+    """(N,) bool: a random ``share`` of the ``candidates`` (an (N,) bool mask), at least one
+    where there is any."""
+    index = np.flatnonzero(candidates)
+    keep = np.zeros(len(candidates), bool)
+    if len(index):
+        keep[rng.choice(index, max(1, round(share * len(index))), replace=False)] = True
+    return keep
+
+
+def share_selections(share: float | None) -> tuple[str, ...]:
+    """The names of ``--share``'s two selections (none without it)."""
+    return () if share is None else (f"a random {share:g} of all",
+                                     f"a random {share:g} of the visible (oracle)")  # fmt: skip
+
+
 def field_selections(pts_cam, pts_obj, sdf, field, K, voxel, surface, visible) -> dict:
     """{selection name (:data:`SELECTIONS`): (N,) bool} of one target's N ≥ 3 correspondences."""
     smallest, first = along_rays(pts_cam, K, sdf, voxel)
@@ -133,15 +152,21 @@ def main() -> None:
     parser.add_argument("demo", type=Path, help="an ncf demo --out folder (its data/)")
     parser.add_argument("obj_id", type=int)
     parser.add_argument("run", type=Path, help="the object's zoom-mode NCF run folder")
+    parser.add_argument("--share", type=float, default=None,
+                        help="also fit a random share of all and of the visible")  # fmt: skip
     args = parser.parse_args()
+    if args.share is not None and not 0.0 < args.share <= 1.0:
+        parser.error(f"--share must lie in (0, 1], not {args.share}")
     try:
-        report(args.demo / "data", args.obj_id, args.run)
+        report(args.demo / "data", args.obj_id, args.run, args.share)
     except DataError as error:
         parser.exit(2, f"error: {error}\n")
 
 
-def report(root: Path, obj_id: int, run: Path) -> None:
+def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> None:
     data = BopDataset(root)
+    thinned = share_selections(share)
+    rng = np.random.default_rng(0)
     estimator = load_estimator(run, "cpu")
     info = data.models_info("models_eval")[obj_id]
     symmetries = symmetry_transforms(info)
@@ -178,8 +203,11 @@ def report(root: Path, obj_id: int, run: Path) -> None:
             selections = field_selections(
                 pts_cam, pts_obj, sdf, corr.field, K, voxel, surface, visible
             )
+            if thinned:
+                selections[thinned[0]] = random_share(selections["all"], share, rng)
+                selections[thinned[1]] = random_share(visible, share, rng)
         else:  # too few to fit: every selection's pose is NO_POSE
-            selections = dict.fromkeys(SELECTIONS, np.zeros(len(sdf), bool))
+            selections = dict.fromkeys(SELECTIONS + thinned, np.zeros(len(sdf), bool))
         for name, keep in selections.items():
             fit = (
                 kabsch_ransac(pts_obj[keep], pts_cam[keep], 200, 20.0, seed=0)
