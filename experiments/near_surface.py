@@ -33,6 +33,12 @@ object's targets) for these selections:
   fewer correspondences cost by their number alone (the same points, thinned at random, seed 0),
   to read a run that keeps fewer against one that keeps more.
 
+It also prints how the correspondences are shared out among the targets (the median count,
+the 10th percentile, how many targets have ≥ 3 at the visible surface: the oracle fits no pose
+to fewer) and how far the visible ones spread over the object (their GT object coordinates'
+RMS distance to their centroid, median over the targets): a fit to points bunched on one part
+of the object is poorly conditioned however right they are.
+
 One field evaluation per target (~1 s on one core); the draw's data/ must hold depth/ and
 mask_visib/ (``ncf demo`` writes them).
 """
@@ -120,6 +126,12 @@ SELECTIONS = (
 )  # fmt: skip
 
 
+def spread(points: np.ndarray) -> float:
+    """mm: the RMS distance of (N, 3) points to their centroid — how much of the object a set
+    of correspondences covers."""
+    return float(np.sqrt(np.mean(np.sum((points - points.mean(axis=0)) ** 2, axis=1))))
+
+
 def random_share(candidates: np.ndarray, share: float, rng: np.random.Generator) -> np.ndarray:
     """(N,) bool: a random ``share`` of the ``candidates`` (an (N,) bool mask), at least one
     where there is any."""
@@ -178,7 +190,7 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
         raise DataError(data.targets_path(SPLIT), None, f"no target of obj {obj_id}")
     boxes = GtDetections(data, SPLIT)
     estimates: dict[str, list[Estimate]] = {}
-    distance, errors, visible_all = [], [], []
+    distance, errors, visible_all, spreads, counts = [], [], [], [], []
     for target in targets:
         scene = data.scene(SPLIT, target.scene_id)
         rgb, K = scene.load_rgb(target.im_id), scene.camera[target.im_id].K
@@ -190,6 +202,7 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
         pts_cam, pts_obj, sdf = (
             np.asarray(a, np.float64) for a in (corr.pts_cam, corr.pts_obj, corr.sdf)
         )
+        counts.append(len(sdf))
         if len(sdf) >= 3:
             visible = at_visible_surface(
                 pts_cam, K, scene.load_depth(target.im_id),
@@ -200,6 +213,8 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
                 coordinate_errors(pts_cam, pts_obj, gt.cam_R_obj, gt.cam_t_obj, symmetries)
             )
             visible_all.append(visible)
+            if visible.sum() >= 3:
+                spreads.append(spread(y_gt[visible]))
             selections = field_selections(
                 pts_cam, pts_obj, sdf, corr.field, K, voxel, surface, visible
             )
@@ -222,6 +237,12 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
     print(f"obj {obj_id}, {len(targets)} targets, {len(distance)} correspondences, "
           f"query voxel {voxel:.1f} mm; {np.concatenate(visible_all).mean():.3f} at the visible "
           f"surface")  # fmt: skip
+    print(f"per target: median {np.median(counts):.0f} correspondences (10th percentile "
+          f"{np.percentile(counts, 10):.0f}); {len(spreads)} of {len(targets)} targets with ≥ 3 "
+          f"at the visible surface")  # fmt: skip
+    if spreads:
+        print(f"their spread over the object (RMS distance to their centroid, GT frame), median "
+              f"of those targets: {np.median(spreads):.1f} mm")  # fmt: skip
     print("| distance to the GT surface | share | median coordinate error |\n|---|---|---|")
     for lo, hi in zip((0.0, *BANDS_MM), (*BANDS_MM, np.inf), strict=True):
         band = (distance >= lo) & (distance < hi)
