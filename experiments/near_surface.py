@@ -35,7 +35,7 @@ object's targets) for these selections:
 
 It also prints how the correspondences are shared out among the targets (the median count,
 the 10th percentile, how many targets have ≥ 3 at the visible surface: the oracle fits no pose
-to fewer) and how far the visible ones spread over the object (their GT object coordinates'
+to fewer; the median visible fraction of those that have fewer and of the others) and how far the visible ones spread over the object (their GT object coordinates'
 RMS distance to their centroid, median over the targets): a fit to points bunched on one part
 of the object is poorly conditioned however right they are.
 
@@ -190,7 +190,7 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
         raise DataError(data.targets_path(SPLIT), None, f"no target of obj {obj_id}")
     boxes = GtDetections(data, SPLIT)
     estimates: dict[str, list[Estimate]] = {}
-    distance, errors, visible_all, spreads, counts = [], [], [], [], []
+    distance, errors, visible_all, spreads, counts, bare = [], [], [], [], [], []
     for target in targets:
         scene = data.scene(SPLIT, target.scene_id)
         rgb, K = scene.load_rgb(target.im_id), scene.camera[target.im_id].K
@@ -203,6 +203,8 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
             np.asarray(a, np.float64) for a in (corr.pts_cam, corr.pts_obj, corr.sdf)
         )
         counts.append(len(sdf))
+        seen = scene.gt_info[target.im_id][gt_id].visib_fract if scene.gt_info else np.nan
+        few = True  # fewer than 3 correspondences at the visible surface
         if len(sdf) >= 3:
             visible = at_visible_surface(
                 pts_cam, K, scene.load_depth(target.im_id),
@@ -213,7 +215,8 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
                 coordinate_errors(pts_cam, pts_obj, gt.cam_R_obj, gt.cam_t_obj, symmetries)
             )
             visible_all.append(visible)
-            if visible.sum() >= 3:
+            few = visible.sum() < 3
+            if not few:
                 spreads.append(spread(y_gt[visible]))
             selections = field_selections(
                 pts_cam, pts_obj, sdf, corr.field, K, voxel, surface, visible
@@ -223,6 +226,7 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
                 selections[thinned[1]] = random_share(visible, share, rng)
         else:  # too few to fit: every selection's pose is NO_POSE
             selections = dict.fromkeys(SELECTIONS + thinned, np.zeros(len(sdf), bool))
+        bare.append((few, seen))
         for name, keep in selections.items():
             fit = (
                 kabsch_ransac(pts_obj[keep], pts_cam[keep], 200, 20.0, seed=0)
@@ -240,6 +244,11 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
     print(f"per target: median {np.median(counts):.0f} correspondences (10th percentile "
           f"{np.percentile(counts, 10):.0f}); {len(spreads)} of {len(targets)} targets with ≥ 3 "
           f"at the visible surface")  # fmt: skip
+    flags, seen = (np.array(c) for c in zip(*bare, strict=True))
+    if flags.any() and not flags.all():
+        print(f"visible fraction (gt_info), median: {np.median(seen[flags]):.2f} for the "
+              f"targets with < 3 at the visible surface, {np.median(seen[~flags]):.2f} for the "
+              f"others")  # fmt: skip
     if spreads:
         print(f"their spread over the object (RMS distance to their centroid, GT frame), median "
               f"of those targets: {np.median(spreads):.1f} mm")  # fmt: skip
