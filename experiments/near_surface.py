@@ -35,9 +35,10 @@ object's targets) for these selections:
 
 It also prints how the correspondences are shared out among the targets (the median count,
 the 10th percentile, how many targets have ≥ 3 at the visible surface: the oracle fits no pose
-to fewer; the median visible fraction of those that have fewer and of the others) and how far the visible ones spread over the object (their GT object coordinates'
-RMS distance to their centroid, median over the targets): a fit to points bunched on one part
-of the object is poorly conditioned however right they are.
+to fewer; the median visible fraction of those that have fewer and of the others) and how
+far the visible ones spread over the object (their GT object coordinates' RMS distance to
+their centroid, median over the targets): a fit to points bunched on one part of the object
+is poorly conditioned however right they are.
 
 One field evaluation per target (~1 s on one core); the draw's data/ must hold depth/ and
 mask_visib/ (``ncf demo`` writes them).
