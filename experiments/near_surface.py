@@ -191,7 +191,8 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
         raise DataError(data.targets_path(SPLIT), None, f"no target of obj {obj_id}")
     boxes = GtDetections(data, SPLIT)
     estimates: dict[str, list[Estimate]] = {}
-    distance, errors, visible_all, spreads, counts, bare = [], [], [], [], [], []
+    distance, errors, visible_all, spreads = [], [], [], []
+    per_target = []  # (correspondences, < 3 of them at the visible surface, visib_fract)
     for target in targets:
         scene = data.scene(SPLIT, target.scene_id)
         rgb, K = scene.load_rgb(target.im_id), scene.camera[target.im_id].K
@@ -203,9 +204,7 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
         pts_cam, pts_obj, sdf = (
             np.asarray(a, np.float64) for a in (corr.pts_cam, corr.pts_obj, corr.sdf)
         )
-        counts.append(len(sdf))
-        seen = scene.gt_info[target.im_id][gt_id].visib_fract if scene.gt_info else np.nan
-        few = True  # fewer than 3 correspondences at the visible surface
+        few = True
         if len(sdf) >= 3:
             visible = at_visible_surface(
                 pts_cam, K, scene.load_depth(target.im_id),
@@ -227,7 +226,8 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
                 selections[thinned[1]] = random_share(visible, share, rng)
         else:  # too few to fit: every selection's pose is NO_POSE
             selections = dict.fromkeys(SELECTIONS + thinned, np.zeros(len(sdf), bool))
-        bare.append((few, seen))
+        seen = scene.gt_info[target.im_id][gt_id].visib_fract if scene.gt_info else np.nan
+        per_target.append((len(sdf), few, seen))
         for name, keep in selections.items():
             fit = (
                 kabsch_ransac(pts_obj[keep], pts_cam[keep], 200, 20.0, seed=0)
@@ -242,13 +242,13 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
     print(f"obj {obj_id}, {len(targets)} targets, {len(distance)} correspondences, "
           f"query voxel {voxel:.1f} mm; {np.concatenate(visible_all).mean():.3f} at the visible "
           f"surface")  # fmt: skip
+    counts, few, seen = (np.array(c) for c in zip(*per_target, strict=True))
     print(f"per target: median {np.median(counts):.0f} correspondences (10th percentile "
-          f"{np.percentile(counts, 10):.0f}); {len(spreads)} of {len(targets)} targets with ≥ 3 "
+          f"{np.percentile(counts, 10):.0f}); {(~few).sum()} of {len(targets)} targets with ≥ 3 "
           f"at the visible surface")  # fmt: skip
-    flags, seen = (np.array(c) for c in zip(*bare, strict=True))
-    if flags.any() and not flags.all():
-        print(f"visible fraction (gt_info), median: {np.median(seen[flags]):.2f} for the "
-              f"targets with < 3 at the visible surface, {np.median(seen[~flags]):.2f} for the "
+    if few.any() and not few.all():
+        print(f"visible fraction (gt_info), median: {np.median(seen[few]):.2f} for the "
+              f"targets with < 3 at the visible surface, {np.median(seen[~few]):.2f} for the "
               f"others")  # fmt: skip
     if spreads:
         print(f"their spread over the object (RMS distance to their centroid, GT frame), median "
