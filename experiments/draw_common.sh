@@ -1,6 +1,8 @@
 # Shared by the scripts that score one object's estimates on a demo draw (source it):
 #   object_targets TARGETS_JSON OBJ_ID OUT_JSON   the draw's targets of one object (error if none)
-#   score DATA SPLIT RESULTS_CSV TARGETS_JSON EVAL_DIR   → "AR seconds-per-image"
+#   score DATA SPLIT RESULTS_CSV TARGETS_JSON EVAL_DIR
+#       → "AR seconds-per-image pose-recall" (pose recall: the share of the targets with
+#         MSSD < 0.1 d, pooled over the objects of TARGETS_JSON)
 
 object_targets() {
     .venv/bin/python - "$1" "$2" "$3" <<'PY'
@@ -16,7 +18,13 @@ PY
 score() {
     .venv/bin/ncf evaluate --dataset "$1" --split "$2" --results "$3" --targets "$4" \
         --out "$5" > /dev/null
-    .venv/bin/python -c "import json,sys; s=json.load(open(sys.argv[1])); \
-print(f\"{s['bop19_average_recall']:.3f} {s['bop19_average_time_per_image']:.3f}\")" \
-        "$5/$(basename "$3" .csv)/scores_bop19.json"
+    .venv/bin/python - "$5/$(basename "$3" .csv)" <<'PY'
+import json, sys
+scores = json.load(open(f"{sys.argv[1]}/scores_bop19.json"))
+objects = json.load(open(f"{sys.argv[1]}/per_object.json"))
+hits = sum(o["recall_mssd_0.1d"] * o["instances"] for o in objects)
+recall = hits / sum(o["instances"] for o in objects)
+ar, secs = scores["bop19_average_recall"], scores["bop19_average_time_per_image"]
+print(f"{ar:.3f} {secs:.3f} {recall:.3f}")
+PY
 }

@@ -49,7 +49,7 @@ for setting in "$@"; do
     # shellcheck disable=SC2086
     [ -f "$gt" ] || .venv/bin/ncf estimate --run "$run" --dataset "$data" --split "$split" \
         --targets "$targets" --obj-id "$obj" --detections gt --out "$gt" $setting > /dev/null
-    read -r ar_own secs < <(score "$data" "$split" "$own" "$targets" "$out/eval")
+    read -r ar_own secs _ < <(score "$data" "$split" "$own" "$targets" "$out/eval")
     read -r ar_gt _ < <(score "$data" "$split" "$gt" "$targets" "$out/eval")
     echo "| ${setting:-defaults} | $ar_own | $ar_gt | $secs |" | tee -a "$table"
 done

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One pose run folder (a lever's, or a shipped one to read it against) on one object's targets
 # of the four demo test draws (seeds 12 / 5 / 7 / 9, the folders `experiments/demo_draws.sh`
-# writes), through the shipped detector and through GT boxes: AR per draw and the mean.
+# writes), through the shipped detector and through GT boxes: AR per draw and the mean, and the
+# pose recall through GT boxes (the share of targets with MSSD < 0.1 d).
 #   experiments/run_draws.sh RUN OBJ_ID
 #   experiments/run_draws.sh outputs/levers/box_ncf_near 2
 #   experiments/run_draws.sh ncf/weights/box_ncf 2          # the same table for the shipped run
@@ -17,9 +18,10 @@ name=$(basename "$run")
 out=outputs/draws/$name
 mkdir -p "$out"
 table=outputs/draws/${name}_obj$obj.md
-echo "| $run, obj $obj: draw (seed) | AR, own detector | AR, GT boxes |" > "$table"
-echo "|---|---|---|" >> "$table"
-owns=() gts=()
+echo "| $run, obj $obj: draw (seed) | AR, own detector | AR, GT boxes | pose recall, GT boxes |" \
+    > "$table"
+echo "|---|---|---|---|" >> "$table"
+owns=() gts=() recalls=()
 for seed in 12 5 7 9; do
     demo=outputs/demo$seed split=test$seed
     [ "$seed" = 12 ] && demo=outputs/demo split=test
@@ -38,12 +40,13 @@ for seed in 12 5 7 9; do
     [ -f "$gt" ] || .venv/bin/ncf estimate --run "$run" --dataset "$data" --split "$split" \
         --targets "$targets" --obj-id "$obj" --detections gt --out "$gt" > /dev/null
     read -r ar_own _ < <(score "$data" "$split" "$own" "$targets" "$out/eval")
-    read -r ar_gt _ < <(score "$data" "$split" "$gt" "$targets" "$out/eval")
-    echo "| $split ($seed) | $ar_own | $ar_gt |" | tee -a "$table"
-    owns+=("$ar_own") gts+=("$ar_gt")
+    read -r ar_gt _ recall < <(score "$data" "$split" "$gt" "$targets" "$out/eval")
+    echo "| $split ($seed) | $ar_own | $ar_gt | $recall |" | tee -a "$table"
+    owns+=("$ar_own") gts+=("$ar_gt") recalls+=("$recall")
 done
 mean() {
     .venv/bin/python -c "import sys; v = [float(a) for a in sys.argv[1:]]; \
 print(f'{sum(v) / len(v):.3f}')" "$@"
 }
-echo "| mean | $(mean "${owns[@]}") | $(mean "${gts[@]}") |" | tee -a "$table"
+echo "| mean | $(mean "${owns[@]}") | $(mean "${gts[@]}") | $(mean "${recalls[@]}") |" \
+    | tee -a "$table"
