@@ -1,6 +1,8 @@
 """One lever on the recipe: a demo NCF run (``DemoRecipe``, as ``train_demo_weights.py``
 trains it) with another λ_n for its near-surface head (``--near-weight``; the recipe's is 0.1,
-0 is the paper's field without the head; ``--delta``: the head's own δ), into
+0 is the paper's field without the head; ``--delta``: the head's own δ; ``--along-rays N``:
+N query-point candidates on the camera rays through the surface, the ruler's recipe, on
+another object), into
 outputs/levers/RUN_near (or ``--out``: another setting's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
 views and seconds) sits beside the shipped run's, ncf/weights/RUN/val.csv; ``run_draws.sh``
@@ -15,6 +17,8 @@ correspondences against the GT. The head was measured with it before it joined t
         --out outputs/levers/ruler_ncf_near0.3
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --delta 2.5 --out outputs/levers/box_ncf_near-delta2.5    # the head's own δ, mm
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --along-rays 4000 --precision fp32 --out outputs/levers/box_ncf_near-rays
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -39,7 +43,13 @@ def main() -> None:
     parser.add_argument("--weight", type=float, required=True, help="λ_n (the recipe's: 0.1)")
     parser.add_argument("--delta", type=float, default=None,
                         help="the head's own δ, mm (default: the SDF's, 5)")
+    parser.add_argument("--along-rays", type=int, default=None,
+                        help="query-point candidates on the rays through the surface "
+                             "(default: the recipe's for the object; the ruler's: 4000)")
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
+    parser.add_argument("--precision", choices=("auto", "fp32", "bf16"), default=None,
+                        help="default: the recipe's, auto (bf16 where the CPU computes it); "
+                             "fp32 to compare with a run trained so")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/levers/RUN_near")
     args = parser.parse_args()
     configs = training_configs(DATA, RUNS)
@@ -50,6 +60,11 @@ def main() -> None:
     out = args.out or RUNS / f"{args.run}_near"
     cfg = dataclasses.replace(cfg, near_weight=args.weight, near_delta=args.delta, out=str(out),
                               steps=args.steps or cfg.steps)  # fmt: skip
+    if args.along_rays is not None:
+        samples = dataclasses.replace(cfg.zoom_samples, along_rays=args.along_rays)
+        cfg = dataclasses.replace(cfg, zoom_samples=samples)
+    if args.precision is not None:
+        cfg = dataclasses.replace(cfg, precision=args.precision)
 
     def show(log) -> None:
         print(f"\r{cfg.out}: {log.step}/{cfg.steps}", end="", flush=True)

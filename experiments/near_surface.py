@@ -5,6 +5,8 @@ of them.
 
     OMP_NUM_THREADS=1 .venv/bin/python experiments/near_surface.py outputs/demo 2 \\
         ncf/weights/box_ncf [--share 0.14]
+    OMP_NUM_THREADS=1 .venv/bin/python experiments/near_surface.py outputs/demo5 2 \\
+        ncf/weights/box_ncf --split test5      # another draw (experiments/demo_draws.sh)
 
 One thread, as the numbers in docs/training.md §4 were made: float sums in another order move
 a few correspondences (two threads: the box's "all" 0.637 instead of 0.644).
@@ -67,6 +69,8 @@ from ncf.inference.detections import GtDetections
 from ncf.methods.registry import load_estimator
 
 SPLIT = "test"
+"""The split ``ncf demo`` writes its test images to (``--split``: ``test5`` for
+``--test-seed 5``'s folder, as ``experiments/demo_draws.sh`` names them)."""
 BANDS_MM = (5.0, 10.0, 20.0, 40.0)
 NO_POSE = (np.eye(3), np.array([0.0, 0.0, 1e5]))  # an estimate that is wrong by every metric
 
@@ -167,16 +171,19 @@ def main() -> None:
     parser.add_argument("run", type=Path, help="the object's zoom-mode NCF run folder")
     parser.add_argument("--share", type=float, default=None,
                         help="also fit a random share of all and of the visible")  # fmt: skip
+    parser.add_argument("--split", default=SPLIT,
+                        help=f"the draw's test split (default {SPLIT}; outputs/demo5: test5)")  # fmt: skip
     args = parser.parse_args()
     if args.share is not None and not 0.0 < args.share <= 1.0:
         parser.error(f"--share must lie in (0, 1], not {args.share}")
     try:
-        report(args.demo / "data", args.obj_id, args.run, args.share)
+        report(args.demo / "data", args.obj_id, args.run, args.share, args.split)
     except DataError as error:
         parser.exit(2, f"error: {error}\n")
 
 
-def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> None:
+def report(root: Path, obj_id: int, run: Path, share: float | None = None,
+           split: str = SPLIT) -> None:  # fmt: skip
     data = BopDataset(root)
     thinned = share_selections(share)
     rng = np.random.default_rng(0)
@@ -186,15 +193,15 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
     voxel = estimator.planner.step_mm(obj_id)
     mesh = data.load_model(obj_id, "models_eval")
     surface = cKDTree(surface_points(mesh.vertices, mesh.faces, 200_000, np.random.default_rng(0)))
-    targets = [t for t in load_targets(data.targets_path(SPLIT)) if t.obj_id == obj_id]
+    targets = [t for t in load_targets(data.targets_path(split)) if t.obj_id == obj_id]
     if not targets:
-        raise DataError(data.targets_path(SPLIT), None, f"no target of obj {obj_id}")
-    boxes = GtDetections(data, SPLIT)
+        raise DataError(data.targets_path(split), None, f"no target of obj {obj_id}")
+    boxes = GtDetections(data, split)
     estimates: dict[str, list[Estimate]] = {}
     distance, errors, visible_all, spreads = [], [], [], []
     per_target = []  # (correspondences, < 3 of them at the visible surface, visib_fract)
     for target in targets:
-        scene = data.scene(SPLIT, target.scene_id)
+        scene = data.scene(split, target.scene_id)
         rgb, K = scene.load_rgb(target.im_id), scene.camera[target.im_id].K
         found_boxes, _ = boxes.detect(target.scene_id, target.im_id, rgb, K)
         mine = [b for b in found_boxes if b.obj_id == obj_id]
@@ -263,9 +270,9 @@ def report(root: Path, obj_id: int, run: Path, share: float | None = None) -> No
         targets_path = Path(tmp) / "targets.json"
         save_targets(targets_path, targets)
         for name, rows in estimates.items():
-            results = Path(tmp) / f"selection_demo-{SPLIT}.csv"
+            results = Path(tmp) / f"selection_demo-{split}.csv"
             write_results(results, rows)
-            scores = evaluate(data.root, SPLIT, results, targets_path).scores
+            scores = evaluate(data.root, split, results, targets_path).scores
             print(f"| {name} | {scores['bop19_average_recall']:.3f} |")
 
 
