@@ -2,7 +2,7 @@
 trains it) with another λ_n for its near-surface head (``--near-weight``; the recipe's is 0.1,
 0 is the paper's field without the head; ``--delta``: the head's own δ; ``--along-rays N``:
 N query-point candidates on the camera rays through the surface, the ruler's recipe, on
-another object), into
+another object; ``--preset``: another network, e.g. ``zoom-large``, a capacity lever), into
 outputs/levers/RUN_near (or ``--out``: another setting's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
 views and seconds) sits beside the shipped run's, ncf/weights/RUN/val.csv; ``run_draws.sh``
@@ -19,6 +19,8 @@ correspondences against the GT. The head was measured with it before it joined t
         --delta 2.5 --out outputs/levers/box_ncf_near-delta2.5    # the head's own δ, mm
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --along-rays 4000 --precision fp32 --out outputs/levers/box_ncf_near-rays
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --preset zoom-large --precision fp32 --out outputs/levers/box_ncf_near-large
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -47,6 +49,8 @@ def main() -> None:
                         help="query-point candidates on the rays through the surface "
                              "(default: the recipe's for the object; the ruler's: 4000)")
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
+    parser.add_argument("--preset", choices=("zoom", "zoom-large", "zoom-96"), default=None,
+                        help="the network (default: the recipe's for the object)")  # fmt: skip
     parser.add_argument("--precision", choices=("auto", "fp32", "bf16"), default=None,
                         help="default: the recipe's, auto (bf16 where the CPU computes it); "
                              "fp32 to compare with a run trained so")
@@ -63,6 +67,8 @@ def main() -> None:
     if args.along_rays is not None:
         samples = dataclasses.replace(cfg.zoom_samples, along_rays=args.along_rays)
         cfg = dataclasses.replace(cfg, zoom_samples=samples)
+    if args.preset is not None:
+        cfg = dataclasses.replace(cfg, preset=args.preset)
     if args.precision is not None:
         cfg = dataclasses.replace(cfg, precision=args.precision)
 
