@@ -172,7 +172,7 @@ def main() -> None:
     parser.add_argument("--share", type=float, default=None,
                         help="also fit a random share of all and of the visible")  # fmt: skip
     parser.add_argument("--split", default=SPLIT,
-                        help=f"the draw's test split (default {SPLIT}; outputs/demo5: test5)")  # fmt: skip
+                        help=f"the draw's test split (default {SPLIT}; demo5's: test5)")
     args = parser.parse_args()
     if args.share is not None and not 0.0 < args.share <= 1.0:
         parser.error(f"--share must lie in (0, 1], not {args.share}")
