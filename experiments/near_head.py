@@ -30,8 +30,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
+from typing import get_args
 
 from ncf.app.demo import training_configs
+from ncf.config import PRESETS, Precision
 from ncf.errors import DataError
 from ncf.training.loop import train
 
@@ -49,9 +51,10 @@ def main() -> None:
                         help="query-point candidates on the rays through the surface "
                              "(default: the recipe's for the object; the ruler's: 4000)")
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
-    parser.add_argument("--preset", choices=("zoom", "zoom-large", "zoom-96"), default=None,
+    zoom_presets = [name for name, model in PRESETS.items() if model.zoom is not None]
+    parser.add_argument("--preset", choices=zoom_presets, default=None,
                         help="the network (default: the recipe's for the object)")  # fmt: skip
-    parser.add_argument("--precision", choices=("auto", "fp32", "bf16"), default=None,
+    parser.add_argument("--precision", choices=get_args(Precision), default=None,
                         help="default: the recipe's, auto (bf16 where the CPU computes it); "
                              "fp32 to compare with a run trained so")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/levers/RUN_near")
