@@ -179,6 +179,11 @@ def synthesize(
     pool = _start_workers(workers, job) if workers > 1 and todo else None
     try:
         for scene_id, im_ids in todo:
+            scene_dir = out / job.split / f"{scene_id:06d}"
+            if scene_dir.exists():
+                # A killed run leaves its unfinished scene's files, and the temporary files of
+                # the writes it was in, behind: redo the scene from an empty folder.
+                shutil.rmtree(scene_dir)
             jobs = [(scene_id, im_id) for im_id in im_ids]
             results = {}
             stream = pool.imap_unordered(_render_one, jobs) if pool else _serial(job, jobs)
@@ -186,7 +191,7 @@ def synthesize(
                 results[im_id] = record
                 done += 1
                 progress(done)
-            _write_scene_json(out / job.split / f"{scene_id:06d}", results)
+            _write_scene_json(scene_dir, results)
             written["scenes"] += 1
             written["images"] += len(results)
     finally:

@@ -70,7 +70,8 @@ def test_killed_synthesis_completes_without_truncated_files(tmp_path):
     check = run([*NCF, "check-dataset", str(out)])
     assert check.returncode == 0, check.stderr
     assert len([p for p in rgb_files() if p.suffix in (".jpg", ".png")]) == 10
-    leftovers = [p for p in out.rglob("*") if p.is_file() and ".tmp" in p.name]
+    # atomic_path's temporary files are hidden (".NAME.XXXX.SUFFIX"), and a SIGKILL leaves them.
+    leftovers = [p for p in out.rglob("*") if p.is_file() and p.name.startswith(".")]
     assert leftovers == []
 
 

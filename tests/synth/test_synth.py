@@ -90,6 +90,8 @@ def test_an_interrupted_run_resumes_to_the_same_result(synth_root, tmp_path):
         synthesize(job(out), None, progress=interrupt_after_5)
     assert (out / "test" / "000000" / "scene_gt_info.json").is_file()  # scene 0 finished
     assert not (out / "test" / "000001" / "scene_gt_info.json").exists()  # scene 1 was not
+    # What a SIGKILL in the middle of a write leaves: atomic_path's temporary file.
+    (out / "test" / "000001" / "rgb" / ".000001.k1ll3d.jpg").write_bytes(b"\xff\xd8")
     seen = []
     counts = synthesize(job(out), None, progress=seen.append)
     assert counts == {"scenes": 1, "images": 2, "resumed_images": 4}
