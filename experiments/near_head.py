@@ -66,14 +66,11 @@ def main() -> None:
     cfg = configs[args.run]
     out = args.out or RUNS / f"{args.run}_near"
     cfg = dataclasses.replace(cfg, near_weight=args.weight, near_delta=args.delta, out=str(out),
-                              steps=args.steps or cfg.steps)  # fmt: skip
+                              steps=args.steps or cfg.steps, preset=args.preset or cfg.preset,
+                              precision=args.precision or cfg.precision)  # fmt: skip
     if args.along_rays is not None:
         samples = dataclasses.replace(cfg.zoom_samples, along_rays=args.along_rays)
         cfg = dataclasses.replace(cfg, zoom_samples=samples)
-    if args.preset is not None:
-        cfg = dataclasses.replace(cfg, preset=args.preset)
-    if args.precision is not None:
-        cfg = dataclasses.replace(cfg, precision=args.precision)
 
     def show(log) -> None:
         print(f"\r{cfg.out}: {log.step}/{cfg.steps}", end="", flush=True)
