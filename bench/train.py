@@ -1,16 +1,17 @@
-"""Training throughput per preset and precision, against the machine's matmul rate in the same run.
+"""Training throughput per method, preset and precision, against the machine's matmul rate.
 
-For each preset and precision (fp32; bf16 autocast where the device computes it natively, or as
-asked with --precisions): the median time of a training step (data
-preparation of the batch, forward of all stacks, the loss, backward, Adam) on real examples of a
-BOP split (each method's own dataset: full-image examples, or zoom examples with cached query
-points), the training views per second that gives on this many threads, the FLOPs of the model
+For each method, preset and precision (fp32; bf16 autocast where the device computes it
+natively, or as asked with --precisions): the median time of a training step (data preparation
+of the batch, forward of all stacks, the loss, backward, Adam) on real examples of a BOP split
+(each method's own dataset: full-image examples, or zoom examples with cached query points or
+pixels), the training views per second that gives on this many threads, the FLOPs of the model
 step (torch's FLOP counter) and its FLOP rate as a share of a large square matmul's rate in that
 precision, measured here first; and the data preparation's share of the step — what a DataLoader
 worker must keep up with.
 
     OMP_NUM_THREADS=1 .venv/bin/python bench/train.py --data outputs/demo_training/data \\
-        [--presets tiny zoom] [--batch 4 16] [--steps 5] [--obj-ids 1] [--precisions fp32 bf16]
+        [--methods ncf bl-full] [--presets tiny zoom] [--batch 4 16] [--steps 5] [--obj-ids 1] \\
+        [--precisions fp32 bf16]
 """
 
 from __future__ import annotations
@@ -28,12 +29,12 @@ from ncf.methods.base import Targets, native_bf16
 from ncf.methods.registry import method_of
 
 
-def measure(name: str, precision: str, batch: int, data: str, split: str, obj_ids, steps: int,
-            device: str = "cpu") -> dict:  # fmt: skip
+def measure(method_name: str, name: str, precision: str, batch: int, data: str, split: str,
+            obj_ids, steps: int, device: str = "cpu") -> dict:  # fmt: skip
     """Median seconds of data preparation and of the model step for one batch."""
     cfg = TrainConfig(data, split, obj_ids, "", preset=name, batch_size=batch)
     model_cfg = preset(name)
-    method = method_of("ncf", model_cfg)
+    method = method_of(method_name, model_cfg)
     dataset = method.dataset(cfg, split, model_cfg, True, 0)
     model_cfg = method.prepare(model_cfg, dataset, cfg)
     model = method.network(model_cfg, len(dataset.objects)).to(device)
@@ -69,6 +70,7 @@ def main() -> None:
     parser.add_argument("--data", required=True, help="a BOP dataset with the split")
     parser.add_argument("--split", default="train_synth")
     parser.add_argument("--obj-ids", default="1")
+    parser.add_argument("--methods", nargs="+", default=["ncf"], help="ncf, bl-full, bl-visib")
     parser.add_argument("--presets", nargs="+", default=["tiny", "small", "zoom", "zoom-large"])
     parser.add_argument("--batch", nargs="+", type=int, default=[4, 16])
     parser.add_argument("--steps", type=int, default=5, help="timed steps per configuration")
@@ -91,20 +93,20 @@ def main() -> None:
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {args.device}; "
           f"2048² matmul: {rates}; {args.data} {args.split}, objects {args.obj_ids}",
           flush=True)  # fmt: skip
-    head = ("preset", "prec", "batch", "data s", "step s", "views/s", "GFLOP/step", "of matmul",
-            "data share")  # fmt: skip
+    head = ("method", "preset", "prec", "batch", "data s", "step s", "views/s", "GFLOP/step",
+            "of matmul", "data share")  # fmt: skip
     print(" ".join(f"{h:>10}" for h in head), flush=True)
-    for name in args.presets:
-        for precision in precisions:
-            for batch in args.batch:
-                r = measure(name, precision, batch, args.data, args.split, obj_ids, args.steps,
-                            args.device)  # fmt: skip
-                views = batch / (r["data"] + r["step"])
-                rate = r["gflop"] / r["step"] / ceilings[precision]
-                share = r["data"] / (r["data"] + r["step"])
-                print(f"{name:>10} {precision:>10} {batch:>10} {r['data']:>10.3f} "
-                      f"{r['step']:>10.3f} {views:>10.1f} {r['gflop']:>10.1f} {rate:>10.0%} "
-                      f"{share:>10.0%}", flush=True)  # fmt: skip
+    configurations = ((m, n, p, b) for m in args.methods for n in args.presets
+                      for p in precisions for b in args.batch)  # fmt: skip
+    for method_name, name, precision, batch in configurations:
+        r = measure(method_name, name, precision, batch, args.data, args.split, obj_ids,
+                    args.steps, args.device)  # fmt: skip
+        views = batch / (r["data"] + r["step"])
+        rate = r["gflop"] / r["step"] / ceilings[precision]
+        share = r["data"] / (r["data"] + r["step"])
+        print(f"{method_name:>10} {name:>10} {precision:>10} {batch:>10} {r['data']:>10.3f} "
+              f"{r['step']:>10.3f} {views:>10.1f} {r['gflop']:>10.1f} {rate:>10.0%} "
+              f"{share:>10.0%}", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":
