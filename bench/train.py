@@ -26,7 +26,7 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from ncf.config import TrainConfig, preset
 from ncf.methods.base import Targets, native_bf16
-from ncf.methods.registry import method_of
+from ncf.methods.registry import METHOD_NAMES, method_of
 
 
 def measure(method_name: str, name: str, precision: str, batch: int, data: str, split: str,
@@ -70,7 +70,8 @@ def main() -> None:
     parser.add_argument("--data", required=True, help="a BOP dataset with the split")
     parser.add_argument("--split", default="train_synth")
     parser.add_argument("--obj-ids", default="1")
-    parser.add_argument("--methods", nargs="+", default=["ncf"], help="ncf, bl-full, bl-visib")
+    pose_methods = [name for name in METHOD_NAMES if name != "detector"]
+    parser.add_argument("--methods", nargs="+", choices=pose_methods, default=["ncf"])
     parser.add_argument("--presets", nargs="+", default=["tiny", "small", "zoom", "zoom-large"])
     parser.add_argument("--batch", nargs="+", type=int, default=[4, 16])
     parser.add_argument("--steps", type=int, default=5, help="timed steps per configuration")

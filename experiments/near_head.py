@@ -55,8 +55,7 @@ def main() -> None:
                              "(default: the recipe's for the object; the ruler's: 4000)")
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
     parser.add_argument("--lr", type=float, default=None,
-                        help="the cosine schedule's peak learning rate (default: the recipe's, "
-                             "1e-3)")  # fmt: skip
+                        help="the cosine schedule's peak learning rate (default: the recipe's)")
     zoom_presets = [name for name, model in PRESETS.items() if model.zoom is not None]
     parser.add_argument("--preset", choices=zoom_presets, default=None,
                         help="the network (default: the recipe's for the object)")  # fmt: skip
