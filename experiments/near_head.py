@@ -24,6 +24,8 @@ correspondences against the GT. The head was measured with it before it joined t
         --preset zoom-large --precision fp32 --out outputs/levers/box_ncf_near-large
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --lr 2e-3 --out outputs/levers/box_ncf_near-lr2e-3
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py ruler_ncf --weight 0.1 \
+        --lr 2e-3 --out outputs/levers/ruler_ncf_near-lr2e-3
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
