@@ -2,7 +2,8 @@
 and the network presets. The CLI is generated from these classes (:mod:`ncf.app.options`).
 
 The ``paper`` preset is the network of the paper (PIFu's sizes); ``small`` and ``tiny`` are
-smaller full-image networks; ``zoom`` and ``zoom-tiny`` are object-centric (zoom mode).
+smaller full-image networks; the ``zoom`` presets (``zoom``, ``zoom-large`` with twice the
+channels, ``zoom-96`` and ``zoom-96-large`` at 96 px, ``zoom-tiny``) are object-centric (zoom mode).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ INLIER_THRESHOLD_PX = 4.0
 MethodName = Literal["ncf", "bl-full", "bl-visib", "detector"]
 """ncf, the paper's 2D-3D baselines BL-full (learns the full silhouette) and BL-visib (the
 visible part), or the 2D detector that zoom-mode methods look through (detector presets)."""
-PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-96", "zoom-tiny",
-                     "detector", "detector-tiny"]  # fmt: skip
+PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-96", "zoom-96-large",
+                     "zoom-tiny", "detector", "detector-tiny"]  # fmt: skip
 Precision = Literal["auto", "fp32", "bf16"]
 """fp32, bf16 autocast, or auto: bf16 where the device computes it natively (CUDA with bf16,
 CPUs with AMX or AVX-512 BF16), fp32 elsewhere — a CPU without them emulates bf16 several times
@@ -208,6 +209,8 @@ class ModelConfig:
 
 
 _ZOOM_ENCODER = EncoderConfig(stem_channels=32, channels=64, stacks=1, depth=2, norm_groups=8)
+_ZOOM_ENCODER_LARGE = EncoderConfig(stem_channels=32, channels=128, stacks=1, depth=2,
+                                    norm_groups=16)  # fmt: skip
 
 PRESETS: dict[str, ModelConfig] = {
     "paper": ModelConfig(),
@@ -225,12 +228,14 @@ PRESETS: dict[str, ModelConfig] = {
         encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)), zoom=ZoomConfig()
     ),
     "zoom-large": ModelConfig(
-        encoder=EncoderConfig(stem_channels=32, channels=128, stacks=1, depth=2, norm_groups=16),
-        field=FieldConfig(hidden=(256, 128, 64, 64)),
-        zoom=ZoomConfig(),
+        encoder=_ZOOM_ENCODER_LARGE, field=FieldConfig(hidden=(256, 128, 64, 64)), zoom=ZoomConfig()
     ),
     "zoom-96": ModelConfig(
         encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)),
+        zoom=ZoomConfig(size=96),
+    ),
+    "zoom-96-large": ModelConfig(
+        encoder=_ZOOM_ENCODER_LARGE, field=FieldConfig(hidden=(256, 128, 64, 64)),
         zoom=ZoomConfig(size=96),
     ),
     "detector": ModelConfig(encoder=_ZOOM_ENCODER, detector=DetectorConfig()),

@@ -35,6 +35,23 @@ def test_shapes_per_stack(name):
     assert out[-1].sdf.abs().max() <= cfg.loss.sdf_scale
 
 
+@pytest.mark.parametrize(("name", "size", "channels", "first_width"), [
+    ("zoom", 64, 64, 128), ("zoom-large", 64, 128, 256), ("zoom-96", 96, 64, 128),
+    ("zoom-96-large", 96, 128, 256), ("zoom-tiny", 32, 32, 64)])  # fmt: skip
+def test_zoom_presets_see_their_zoom_through_their_widths(name, size, channels, first_width):
+    cfg = preset(name)
+    assert cfg.image_size == (size, size)
+    model = ZoomNCF(cfg, num_objects=2)
+    maps = model.encoder(torch.zeros(1, 3, size, size))
+    assert maps[-1].shape == (1, channels, size // 4, size // 4)
+    assert (model.field.layers[0].in_channels, model.field.layers[0].out_channels) == (
+        channels + 2, first_width)
+    uv = torch.full((1, 5, 2), size / 2)
+    out = model(torch.zeros(1, 3, size, size), uv, torch.zeros(1, 5), torch.ones(1),
+                torch.tensor([1]))[-1]  # fmt: skip
+    assert out.sdf.shape == (1, 5) and out.coords.shape == (1, 5, 3)
+
+
 def test_paper_preset_has_the_papers_layer_sizes():
     cfg = preset("paper")
     model = NCF(cfg)
