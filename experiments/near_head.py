@@ -3,7 +3,8 @@ trains it) with another λ_n for its near-surface head (``--near-weight``; the r
 0 is the paper's field without the head; ``--delta``: the head's own δ; ``--along-rays N``:
 N query-point candidates on the camera rays through the surface, the ruler's recipe, on
 another object; ``--preset``: another network, e.g. ``zoom-large``, a capacity lever; ``--lr``:
-another peak learning rate of the cosine schedule), into
+another peak learning rate of the cosine schedule; ``--seed``: another training seed, the same
+recipe, for the spread between two runs of it), into
 outputs/levers/RUN_near (or ``--out``: another setting's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
 views and seconds) sits beside the shipped run's, ncf/weights/RUN/val.csv; ``run_draws.sh``
@@ -26,6 +27,12 @@ correspondences against the GT. The head was measured with it before it joined t
         --lr 2e-3 --out outputs/levers/box_ncf_near-lr2e-3
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py ruler_ncf --weight 0.1 \
         --lr 2e-3 --out outputs/levers/ruler_ncf_near-lr2e-3
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --out outputs/levers/box_ncf_near-bf16                # the recipe in bf16: a control
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py ruler_ncf --weight 0.1 \
+        --preset zoom-96-large --out outputs/levers/ruler_ncf_near-large
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --seed 1 --out outputs/levers/box_ncf_near-bf16-seed1  # beside the control: the spread
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -58,6 +65,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
     parser.add_argument("--lr", type=float, default=None,
                         help="the cosine schedule's peak learning rate (default: the recipe's)")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="the training seed (default: the recipe's, 0; validation is the same "
+                             "for every seed)")
     zoom_presets = [name for name, model in PRESETS.items() if model.zoom is not None]
     parser.add_argument("--preset", choices=zoom_presets, default=None,
                         help="the network (default: the recipe's for the object)")  # fmt: skip
@@ -75,7 +85,8 @@ def main() -> None:
     cfg = dataclasses.replace(cfg, near_weight=args.weight, near_delta=args.delta, out=str(out),
                               steps=args.steps or cfg.steps, preset=args.preset or cfg.preset,
                               precision=args.precision or cfg.precision,
-                              lr=args.lr or cfg.lr)  # fmt: skip
+                              lr=args.lr or cfg.lr,
+                              seed=cfg.seed if args.seed is None else args.seed)  # fmt: skip
     if args.along_rays is not None:
         samples = dataclasses.replace(cfg.zoom_samples, along_rays=args.along_rays)
         cfg = dataclasses.replace(cfg, zoom_samples=samples)

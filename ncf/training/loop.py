@@ -45,6 +45,10 @@ class StepLog:
 
 
 OPTIMIZERS = {"rmsprop": torch.optim.RMSprop, "adam": torch.optim.Adam, "adamw": torch.optim.AdamW}
+VALIDATION_SEED = 1
+"""The validation examples' sampling seed: one for every run, whatever its training seed, so
+that the curves of two seeds of one recipe are measured on the same points (it was seed + 1,
+the same for the runs of seed 0)."""
 
 
 def make_optimizer(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optimizer:
@@ -191,7 +195,7 @@ def train(
     validation = None
     if cfg.val_split is not None:
         validation = method.dataset(
-            cfg, cfg.val_split, model_cfg, False, cfg.seed + 1,
+            cfg, cfg.val_split, model_cfg, False, VALIDATION_SEED,
             lambda done, total: preparing(cfg.val_split, done, total),
         )  # fmt: skip
     logs: list[StepLog] = []

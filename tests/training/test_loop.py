@@ -216,3 +216,26 @@ def test_resume_refuses_other_settings_and_allows_more_steps(toy_root, tmp_path)
     logs = train(config(toy_root, tmp_path, steps=4, log_every=2, dataset=str(toy_root) + "/"),
                  resume=True)  # fmt: skip
     assert [log.step for log in logs] == [4]
+
+
+def test_validation_draws_the_same_points_whatever_the_training_seed(toy_root, tmp_path,
+                                                                     monkeypatch):  # fmt: skip
+    """Two seeds of one recipe are a measurement of the spread between runs only if their
+    curves are measured on the same validation points."""
+    from ncf.config import preset
+    from ncf.methods.registry import method_of
+    from ncf.training.loop import VALIDATION_SEED
+
+    seeds = []  # (training seed, the seed a split was prepared with)
+    kind = type(method_of("ncf", preset("tiny")))
+    prepare = kind.dataset
+
+    def recording(self, cfg, split, model_cfg, augment, seed, *rest):
+        seeds.append((cfg.seed, seed))
+        return prepare(self, cfg, split, model_cfg, augment, seed, *rest)
+
+    monkeypatch.setattr(kind, "dataset", recording)
+    validated = dict(val_split="test", val_every=2, val_examples=1, steps=2)
+    for seed in (0, 5):
+        train(config(toy_root, tmp_path / str(seed), seed=seed, **validated))
+    assert seeds == [(0, 0), (0, VALIDATION_SEED), (5, 5), (5, VALIDATION_SEED)]
