@@ -209,8 +209,12 @@ class ModelConfig:
 
 
 _ZOOM_ENCODER = EncoderConfig(stem_channels=32, channels=64, stacks=1, depth=2, norm_groups=8)
-_ZOOM_ENCODER_LARGE = EncoderConfig(stem_channels=32, channels=128, stacks=1, depth=2,
-                                    norm_groups=16)  # fmt: skip
+_ZOOM = ModelConfig(encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)),
+                    zoom=ZoomConfig())  # fmt: skip
+_ZOOM_LARGE = ModelConfig(
+    encoder=EncoderConfig(stem_channels=32, channels=128, stacks=1, depth=2, norm_groups=16),
+    field=FieldConfig(hidden=(256, 128, 64, 64)), zoom=ZoomConfig(),
+)  # fmt: skip
 
 PRESETS: dict[str, ModelConfig] = {
     "paper": ModelConfig(),
@@ -224,20 +228,10 @@ PRESETS: dict[str, ModelConfig] = {
         field=FieldConfig(hidden=(64, 64, 32, 32)),
         camera=CameraConfig(width=160, height=120, focal=143.1029),
     ),
-    "zoom": ModelConfig(
-        encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)), zoom=ZoomConfig()
-    ),
-    "zoom-large": ModelConfig(
-        encoder=_ZOOM_ENCODER_LARGE, field=FieldConfig(hidden=(256, 128, 64, 64)), zoom=ZoomConfig()
-    ),
-    "zoom-96": ModelConfig(
-        encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)),
-        zoom=ZoomConfig(size=96),
-    ),
-    "zoom-96-large": ModelConfig(
-        encoder=_ZOOM_ENCODER_LARGE, field=FieldConfig(hidden=(256, 128, 64, 64)),
-        zoom=ZoomConfig(size=96),
-    ),
+    "zoom": _ZOOM,
+    "zoom-large": _ZOOM_LARGE,
+    "zoom-96": dataclasses.replace(_ZOOM, zoom=ZoomConfig(size=96)),
+    "zoom-96-large": dataclasses.replace(_ZOOM_LARGE, zoom=ZoomConfig(size=96)),
     "detector": ModelConfig(encoder=_ZOOM_ENCODER, detector=DetectorConfig()),
     "detector-tiny": ModelConfig(
         encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),
