@@ -378,4 +378,6 @@ class InferenceConfig:
     near_test: NearTest = "head-and-sdf"
     """NCF runs with a near-surface head: a correspondence needs the head's P above
     near_probability and |s| < δ (head-and-sdf), or the head alone (head)."""
-
+    ray_band: float | None = None
+    """Zoom-mode NCF: keep only the correspondences within this many query voxels of the median
+    depth of their viewing ray's correspondences (None: all of them, the paper)."""

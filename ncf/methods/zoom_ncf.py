@@ -3,8 +3,9 @@
 Inference, per detection: the zoom onto the box (:mod:`ncf.inference.zoom`), F on the zoomed
 image, the field at the voxel centres of the zoom's frustum around the estimated distance (dense
 or coarse-to-fine, as full-image NCF), correspondences where |s| < δ, Kabsch-RANSAC — all as the
-paper's method, in the zoom's frame, which is the real camera's turned about its centre; the
-pose maps back exactly.
+paper's method, in the zoom's frame, which is the real camera's turned about its centre; the pose
+maps back exactly. Beyond the paper, ``InferenceConfig.ray_band`` keeps only the correspondences
+near the middle of their viewing ray's run (:mod:`ncf.geometry.rays`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from ncf.datasets.zoom import (
     zoom_scale,
 )
 from ncf.geometry.grid_search import GridHierarchy, safe_levels
+from ncf.geometry.rays import ray_median_band
 from ncf.geometry.zoom import Zoom
 from ncf.inference.estimate import Correspondences, EstimateRequest, PoseEstimate
 from ncf.inference.zoom import ZoomPlanner, through_zooms
@@ -143,9 +145,12 @@ class ZoomNcfEstimator(NetworkEstimator):
             search = hierarchy.search(sdf_only, delta, trusted=delta)
             points, evaluations = search.points, search.evaluations
         sdf, coords, inside = self.field(maps, zoom, points, obj_id)
-        keep = inside & (np.abs(sdf) < delta)
+        keep = np.flatnonzero(inside & (np.abs(sdf) < delta))
+        if self.config.ray_band is not None:
+            along = ray_median_band(points[keep], step, self.config.ray_band * step)
+            keep = keep[along]
         pts_cam = np.asarray(points[keep], np.float64) @ zoom.R  # x_cam = Rᵀ x_zoom, as rows
-        found = Correspondences(pts_cam, coords[keep], sdf[keep], np.zeros(int(keep.sum()), bool))
+        found = Correspondences(pts_cam, coords[keep], sdf[keep], np.zeros(len(keep), bool))
         return found, evaluations
 
     def estimate_known(self, rgb: np.ndarray, K: np.ndarray, obj_id: int,

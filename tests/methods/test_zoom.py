@@ -193,6 +193,38 @@ def test_a_planted_zoom_field_gives_the_exact_pose(zoom_run, toy_root):
     np.testing.assert_allclose(near.cam_t_obj, gt.cam_t_obj, atol=1e-3)
 
 
+def test_the_ray_band_keeps_the_middle_of_a_thick_run(zoom_run, toy_root):
+    """A planted field that calls every point within 12 mm of the surface "surface" (ŝ = 0): a
+    run of points along each ray around the visible surface. With ``ray_band`` 1 only those
+    within a voxel of their ray's median are fitted: fewer of them, nearer the surface."""
+    from ncf.datasets.queries import PosedModel
+
+    data = BopDataset(toy_root)
+    scene = data.scene("test", 1)
+    im_id = scene.im_ids[0]
+    gt = scene.gt[im_id][0]
+    posed = PosedModel(data.load_model(gt.obj_id), gt.cam_R_obj, gt.cam_t_obj)
+
+    def field(maps, zoom, pts_zoom, obj_id):
+        pts_cam = np.asarray(pts_zoom, np.float64) @ zoom.R
+        sdf = posed.sdf_ray(pts_cam)
+        sdf = np.where(np.abs(sdf) < 12.0, 0.0, sdf).astype(np.float32)
+        return sdf, (pts_cam - gt.cam_t_obj) @ gt.cam_R_obj, np.ones(len(pts_cam), bool)
+
+    box = next(b for b in GtDetections(data, "test").detect(1, im_id, None, None)[0]
+               if b.obj_id == gt.obj_id)  # fmt: skip
+    found = {}
+    for band in (None, 1.0):
+        estimator = load_estimator(zoom_run, config=InferenceConfig(ray_band=band, zoom_refine=0))
+        estimator.field = field
+        (found[band],) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K,
+                                            gt.obj_id, boxes=[box], return_correspondences=True)
+    distance = {band: np.abs(posed.sdf_ray(f.correspondences.pts_cam)) for band, f in found.items()}
+    assert 30 < found[1.0].num_correspondences < 0.6 * found[None].num_correspondences
+    assert np.median(distance[1.0]) < 0.6 * np.median(distance[None])
+    np.testing.assert_allclose(found[1.0].cam_t_obj, gt.cam_t_obj, atol=1e-3)  # exact coordinates
+
+
 def test_a_zoomed_baseline_trains_and_estimates_from_boxes(toy_root, tmp_path):
     out = tmp_path / "bl"
     train(zoom_config(toy_root, out, method="bl-full", steps=4))
