@@ -160,12 +160,12 @@ def test_the_head_alone_makes_correspondences_where_the_sdf_says_far(toy_root, t
     assert (alone.correspondences.sdf > 0).all()
 
 
-def test_a_planted_zoom_field_gives_the_exact_pose(zoom_run, toy_root):
-    """The zoom field replaced by the exact one of the GT pose: boxes → zoom → grid → |s| < δ
-    → RANSAC in the real camera recovers the GT (the geometry of zoom inference is exact)."""
+def planted_field(toy_root, surface_within_mm: float = 0.0):
+    """The toy test image's first GT instance (scene, im_id, gt, its PosedModel), its GT box, and
+    the exact field of its pose in :meth:`ZoomNcfEstimator.field`'s form (the ray SDF, which
+    says 0, "surface", wherever it is within ``surface_within_mm``; the GT coordinates)."""
     from ncf.datasets.queries import PosedModel
 
-    estimator = load_estimator(zoom_run)
     data = BopDataset(toy_root)
     scene = data.scene("test", 1)
     im_id = scene.im_ids[0]
@@ -174,12 +174,20 @@ def test_a_planted_zoom_field_gives_the_exact_pose(zoom_run, toy_root):
 
     def field(maps, zoom, pts_zoom, obj_id):
         pts_cam = np.asarray(pts_zoom, np.float64) @ zoom.R
-        sdf = posed.sdf_ray(pts_cam).astype(np.float32)
+        sdf = posed.sdf_ray(pts_cam)
+        sdf = np.where(np.abs(sdf) < surface_within_mm, 0.0, sdf).astype(np.float32)
         return sdf, (pts_cam - gt.cam_t_obj) @ gt.cam_R_obj, np.ones(len(pts_cam), bool)
 
-    estimator.field = field
     box = next(b for b in GtDetections(data, "test").detect(1, im_id, None, None)[0]
                if b.obj_id == gt.obj_id)  # fmt: skip
+    return scene, im_id, gt, posed, field, box
+
+
+def test_a_planted_zoom_field_gives_the_exact_pose(zoom_run, toy_root):
+    """The zoom field replaced by the exact one of the GT pose: boxes → zoom → grid → |s| < δ
+    → RANSAC in the real camera recovers the GT (the geometry of zoom inference is exact)."""
+    estimator = load_estimator(zoom_run)
+    scene, im_id, gt, _, estimator.field, box = planted_field(toy_root)
     (result,) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, gt.obj_id,
                                    boxes=[box])  # fmt: skip
     assert result.has_pose and result.num_correspondences > 30
@@ -197,22 +205,7 @@ def test_the_ray_band_keeps_the_middle_of_a_thick_run(zoom_run, toy_root):
     """A planted field that calls every point within 12 mm of the surface "surface" (ŝ = 0): a
     run of points along each ray around the visible surface. With ``ray_band`` 1 only those
     within a voxel of their ray's median are fitted: fewer of them, nearer the surface."""
-    from ncf.datasets.queries import PosedModel
-
-    data = BopDataset(toy_root)
-    scene = data.scene("test", 1)
-    im_id = scene.im_ids[0]
-    gt = scene.gt[im_id][0]
-    posed = PosedModel(data.load_model(gt.obj_id), gt.cam_R_obj, gt.cam_t_obj)
-
-    def field(maps, zoom, pts_zoom, obj_id):
-        pts_cam = np.asarray(pts_zoom, np.float64) @ zoom.R
-        sdf = posed.sdf_ray(pts_cam)
-        sdf = np.where(np.abs(sdf) < 12.0, 0.0, sdf).astype(np.float32)
-        return sdf, (pts_cam - gt.cam_t_obj) @ gt.cam_R_obj, np.ones(len(pts_cam), bool)
-
-    box = next(b for b in GtDetections(data, "test").detect(1, im_id, None, None)[0]
-               if b.obj_id == gt.obj_id)  # fmt: skip
+    scene, im_id, gt, posed, field, box = planted_field(toy_root, surface_within_mm=12.0)
     found = {}
     for band in (None, 1.0):
         estimator = load_estimator(zoom_run, config=InferenceConfig(ray_band=band, zoom_refine=0))
