@@ -3,6 +3,12 @@
 #   score DATA SPLIT RESULTS_CSV TARGETS_JSON EVAL_DIR
 #       → "AR seconds-per-image pose-recall" (pose recall: the share of the targets with
 #         MSSD < 0.1 d, pooled over the objects of TARGETS_JSON)
+#   setting_slug SETTING   a string of `ncf estimate` options as a file-name part
+#                          ("--ray-band 2" → ray-band-2)
+
+setting_slug() {
+    echo "$1" | tr -c 'a-z0-9.\n' '-' | sed 's/^-*//'
+}
 
 object_targets() {
     .venv/bin/python - "$1" "$2" "$3" <<'PY'

@@ -39,7 +39,7 @@ table=outputs/sweep/${name}_obj$obj.md
 echo "| ${names[$obj]}, $name: setting | AR, own detector | AR, GT boxes | s / image (own) |" > "$table"
 echo "|---|---|---|---|" >> "$table"
 for setting in "$@"; do
-    slug=$(echo "${setting:-default}" | tr -c 'a-z0-9.\n' '-' | sed 's/^-*//')
+    slug=$(setting_slug "${setting:-default}")
     own=$out/${slug}_demo-$split.csv
     gt=$out/${slug}-gt_demo-$split.csv
     # shellcheck disable=SC2086

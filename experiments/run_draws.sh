@@ -18,7 +18,7 @@ obj=$2
 setting=${3:-}
 name=$(basename "$run")
 [ "$(dirname "$run")" = ncf/weights ] && name=shipped_$name
-[ -n "$setting" ] && name=${name}_$(echo "$setting" | tr -c 'a-z0-9.\n' '-' | sed 's/^-*//')
+[ -n "$setting" ] && name=${name}_$(setting_slug "$setting")
 out=outputs/draws/$name
 mkdir -p "$out"
 table=outputs/draws/${name}_obj$obj.md
