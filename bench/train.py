@@ -11,7 +11,7 @@ worker must keep up with.
 
     OMP_NUM_THREADS=1 .venv/bin/python bench/train.py --data outputs/demo_training/data \\
         [--methods ncf bl-full] [--presets tiny zoom] [--batch 4 16] [--steps 5] [--obj-ids 1] \\
-        [--precisions fp32 bf16]
+        [--precisions fp32 bf16] [--layouts contiguous channels_last]
 """
 
 from __future__ import annotations
@@ -30,14 +30,18 @@ from ncf.methods.registry import METHOD_NAMES, method_of
 
 
 def measure(method_name: str, name: str, precision: str, batch: int, data: str, split: str,
-            obj_ids, steps: int, device: str = "cpu") -> dict:  # fmt: skip
-    """Median seconds of data preparation and of the model step for one batch."""
+            obj_ids, steps: int, device: str = "cpu", layout: str = "contiguous"
+            ) -> dict:  # fmt: skip
+    """Median seconds of data preparation and of the model step for one batch, the network's
+    weights in ``layout`` (contiguous or channels_last)."""
     cfg = TrainConfig(data, split, obj_ids, "", preset=name, batch_size=batch)
     model_cfg = preset(name)
     method = method_of(method_name, model_cfg)
     dataset = method.dataset(cfg, split, model_cfg, True, 0)
     model_cfg = method.prepare(model_cfg, dataset, cfg)
     model = method.network(model_cfg, len(dataset.objects)).to(device)
+    if layout == "channels_last":
+        model = model.to(memory_format=torch.channels_last)
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-4)
     targets = Targets.of(dataset, torch.device(device))
     rng = np.random.default_rng(0)
@@ -83,6 +87,13 @@ def main() -> None:
         help="default: fp32, and bf16 where the device computes it natively "
         "(emulated bf16 is 8-12x slower: minutes per configuration)",
     )
+    parser.add_argument(
+        "--layouts",
+        nargs="+",
+        choices=("contiguous", "channels_last"),
+        default=["contiguous"],
+        help="the network's weight layout in training",
+    )
     args = parser.parse_args()
     precisions = args.precisions or (
         ["fp32", "bf16"] if native_bf16(torch.device(args.device)) else ["fp32"]
@@ -96,18 +107,18 @@ def main() -> None:
           flush=True)  # fmt: skip
     head = ("method", "preset", "prec", "batch", "data s", "step s", "views/s", "GFLOP/step",
             "of matmul", "data share")  # fmt: skip
-    print(" ".join(f"{h:>10}" for h in head), flush=True)
-    configurations = ((m, n, p, b) for m in args.methods for n in args.presets
-                      for p in precisions for b in args.batch)  # fmt: skip
-    for method_name, name, precision, batch in configurations:
+    print(" ".join(f"{h:>10}" for h in head), f"{'layout':>13}", flush=True)
+    configurations = ((m, n, p, lay, b) for m in args.methods for n in args.presets
+                      for p in precisions for lay in args.layouts for b in args.batch)  # fmt: skip
+    for method_name, name, precision, layout, batch in configurations:
         r = measure(method_name, name, precision, batch, args.data, args.split, obj_ids,
-                    args.steps, args.device)  # fmt: skip
+                    args.steps, args.device, layout)  # fmt: skip
         views = batch / (r["data"] + r["step"])
         rate = r["gflop"] / r["step"] / ceilings[precision]
         share = r["data"] / (r["data"] + r["step"])
         print(f"{method_name:>10} {name:>10} {precision:>10} {batch:>10} {r['data']:>10.3f} "
               f"{r['step']:>10.3f} {views:>10.1f} {r['gflop']:>10.1f} {rate:>10.0%} "
-              f"{share:>10.0%}", flush=True)  # fmt: skip
+              f"{share:>10.0%} {layout:>13}", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":
