@@ -3,8 +3,11 @@
 # camera, LM-O depth range, upper hemisphere), evaluated on the 40 real LM-O test images of the
 # project's shared data (depth for one image only: AR over MSSD and MSPD). NCF and BL-full with
 # the same budget, both through the detector trained on the same renders, and NCF through the
-# GT boxes (an oracle). Resumable: rerun to go on; each stage runs on one core.
-#   LMO=path/to/lmo experiments/lmo_real.sh [NCF_STEPS] [DETECTOR_STEPS]   (default 20000, 6000)
+# GT boxes (an oracle). Resumable: rerun to go on; each stage runs on one core. PARALLEL=1 trains
+# in two lanes at once, one core each: NCF then the detector, and BL-full (NCF's log goes to
+# $out/ncf_lane.log).
+#   LMO=path/to/lmo [PARALLEL=1] experiments/lmo_real.sh [NCF_STEPS] [DETECTOR_STEPS]
+#   (default 20000, 6000)
 set -euo pipefail
 source "$(dirname "$0")/lmo_common.sh"
 steps=${1:-20000}
@@ -20,13 +23,24 @@ train_pose() {
         --steps "$steps" --warmup-steps 500 --roll-deg 180 --jitter-scale 0.25 --val-every 1250 \
         --val-examples 48 --val-poses 48 --checkpoint-every 625
 }
+train_detector() {
+    .venv/bin/ncf train "${common[@]}" --method detector --preset detector --out "$out/detector" \
+        --steps "$detector_steps" --warmup-steps 300 --val-every 500 --val-examples 64 \
+        --checkpoint-every 250
+}
 # NCF, then the detector, so that NCF from the image alone can be measured
 # (experiments/lmo_checkpoint.sh) while BL-full, the longest run, trains.
-train_pose ncf
-.venv/bin/ncf train "${common[@]}" --method detector --preset detector --out "$out/detector" \
-    --steps "$detector_steps" --warmup-steps 300 --val-every 500 --val-examples 64 \
-    --checkpoint-every 250
-train_pose bl-full
+if [ "${PARALLEL:-0}" = 1 ]; then
+    mkdir -p "$out"
+    (train_pose ncf && train_detector) > "$out/ncf_lane.log" 2>&1 &
+    ncf_lane=$!
+    train_pose bl-full
+    wait "$ncf_lane"
+else
+    train_pose ncf
+    train_detector
+    train_pose bl-full
+fi
 detect_and_evaluate "$out/detector" "$out/detector_lmo-test.json" "$lmo" test \
     "$lmo/test_targets_bop19.json" "$out/eval"
 for method in ncf bl-full; do
