@@ -31,7 +31,6 @@ train_detector() {
 # NCF, then the detector, so that NCF from the image alone can be measured
 # (experiments/lmo_checkpoint.sh) while BL-full, the longest run, trains.
 if [ "${PARALLEL:-0}" = 1 ]; then
-    mkdir -p "$out"
     (train_pose ncf && train_detector) > "$out/ncf_lane.log" 2>&1 &
     ncf_lane=$!
     train_pose bl-full
