@@ -50,6 +50,8 @@ estimate_and_evaluate "$out/eval" "$lmo" test "$out/ncfgtboxes_lmo-test.csv" --r
     --detections gt
 # The synthetic-to-real gap: the same models on held-out renders of the same distribution.
 synth_test
+detect_and_evaluate "$out/detector" "$out/detector_lmosynth-test-synth.json" "$data" test_synth \
+    "$data/test_synth_targets_bop19.json" "$out/eval/detector_lmosynth-test-synth"
 for method in ncf bl-full; do
     estimate_and_evaluate "$out/eval" "$data" test_synth \
         "$out/${method//-/}_lmosynth-test-synth.csv" --run "$out/$method" --run "$out/detector"
