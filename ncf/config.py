@@ -138,6 +138,11 @@ class ZoomConfig:
     cells: int = 16
     """Test-time query voxel edge = the object's diameter / cells (the default of
     InferenceConfig.zoom_cells)."""
+    ray_band: float = 0.0
+    """NCF runs: the test-time ray band B in query voxels (the default of
+    InferenceConfig.ray_band; 0: none, the paper's). Chosen after training on a tuning split
+    and stored with the run (:meth:`ncf.runs.Run.with_test_defaults`), so that every command
+    that loads the run uses it."""
 
 
 @dataclass(frozen=True)
@@ -380,4 +385,5 @@ class InferenceConfig:
     near_probability and |s| < δ (head-and-sdf), or the head alone (head)."""
     ray_band: float | None = None
     """Zoom-mode NCF: keep only the correspondences within this many query voxels of the median
-    depth of their viewing ray's correspondences (None: all of them, the paper)."""
+    depth of their viewing ray's correspondences (0: all of them, the paper's; None: the run's,
+    ZoomConfig.ray_band, 0 unless the run was given one)."""

@@ -209,6 +209,24 @@ class Run:
             content["models"] = self.models
         write_text(self.path / CONFIG, json.dumps(content, indent=1, sort_keys=True))
 
+    def with_test_defaults(self, **changes: float | int) -> Run:
+        """The run with other test-time defaults of its zoom (:data:`TEST_DEFAULTS`: a
+        setting chosen after training, on a tuning split), written to config.json; returns
+        the run as it now reads. ValueError for a full-image run, a field that is not a test-time
+        default, or the ray band on a run that is not NCF's."""
+        if self.model.zoom is None:
+            raise ValueError(f"{self.path}: a full-image run has no zoom defaults")
+        unknown = sorted(set(changes) - TEST_DEFAULTS)
+        if unknown:
+            raise ValueError(f"{unknown[0]} is not a test-time default; choose from "
+                             f"{', '.join(sorted(TEST_DEFAULTS))}")  # fmt: skip
+        if "ray_band" in changes and self.method != "ncf":
+            raise ValueError(f"{self.path}: the ray band is NCF's, this is a {self.method} run")
+        zoom = replace(self.model.zoom, **changes)
+        changed = replace(self, model=replace(self.model, zoom=zoom))
+        changed.write_config()
+        return changed
+
     def share_models(self, folder: str | Path) -> Run:
         """Moves the run's models (each file of its models folder, models_info.json's entries
         merged) into the BOP models folder ``folder``, which runs beside it may share, and
@@ -296,6 +314,10 @@ class Run:
             write_text(path, "\n".join(kept) + "\n")
 
 
+TEST_DEFAULTS = frozenset({"ray_band", "cells", "depth_extent"})
+"""The fields of a run's ZoomConfig that only inference reads: :meth:`Run.with_test_defaults`
+may change them after training."""
+
 RESUMABLE_CHANGES = frozenset({
     "out", "dataset", "steps", "epochs", "device", "precision", "workers", "val_split",
     "val_every", "val_examples", "val_poses", "checkpoint_every", "log_every",
@@ -303,6 +325,19 @@ RESUMABLE_CHANGES = frozenset({
 """Training settings a resumed run may change: where its files are, how long it trains, the
 machine it runs on and how it reports. Any other change would go on from weights trained under
 other settings as if they were this run's."""
+
+
+def kept_test_defaults(model: ModelConfig, path: str | Path) -> ModelConfig:
+    """``model`` with the test-time defaults (:data:`TEST_DEFAULTS`) of the run already in
+    ``path``, if there is one, so that resuming its training keeps what
+    :meth:`Run.with_test_defaults` stored."""
+    if model.zoom is None or not (Path(path) / CONFIG).is_file():
+        return model
+    stored = Run.read(path).model.zoom
+    if stored is None:
+        return model
+    kept = {name: getattr(stored, name) for name in TEST_DEFAULTS}
+    return replace(model, zoom=replace(model.zoom, **kept))
 
 
 def checkpoint_step(path: str | Path) -> int | None:

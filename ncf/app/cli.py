@@ -187,6 +187,39 @@ def info_command(
         raise arg.fail(f"--preset: {error.args[0]}") from None
 
 
+@app.command("defaults")
+@arg.reports_bad_input
+def defaults_command(
+    run: Annotated[Path, typer.Argument(help="A zoom-mode run folder.", metavar="RUN")],
+    ray_band: Annotated[float | None, typer.Option(
+        help="NCF: the ray band B, query voxels (0: none, the paper's).")] = None,
+    zoom_cells: Annotated[int | None, typer.Option(
+        help="Query voxel edge = the object's diameter / this.")] = None,
+    zoom_depth_extent: Annotated[float | None, typer.Option(
+        help="Query at the zoom's distance ± this many radii.")] = None,
+) -> None:  # fmt: skip
+    """Print a run's test-time defaults, or store others chosen on a tuning split (every
+    command that loads the run uses them; an `ncf estimate` option still overrides them)."""
+    from ncf.runs import Run
+
+    changes = {"ray_band": ray_band, "cells": zoom_cells, "depth_extent": zoom_depth_extent}
+    changes = {name: value for name, value in changes.items() if value is not None}
+    for name, value in changes.items():
+        option = {"cells": "zoom_cells", "depth_extent": "zoom_depth_extent"}.get(name, name)
+        check_number(option, value)
+    loaded = Run.read(run)
+    try:
+        loaded = loaded.with_test_defaults(**changes) if changes else loaded
+    except ValueError as error:
+        raise arg.fail(str(error)) from None
+    zoom = loaded.model.zoom
+    if zoom is None:
+        raise arg.fail(f"{run}: a full-image run has no zoom defaults")
+    band = f"{zoom.ray_band:g} voxels" if zoom.ray_band > 0 else "none"
+    typer.echo(f"{run}: ray band {band}; query voxel diameter / {zoom.cells}; "
+               f"depth ± {zoom.depth_extent:g} radii")  # fmt: skip
+
+
 @app.command("train")
 @arg.reports_bad_input
 @with_options(config_options(TrainConfig))

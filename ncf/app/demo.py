@@ -46,6 +46,9 @@ class ObjectTraining:
     """The network (and zoom size) in place of ``pose.preset``."""
     zoom_samples: ZoomSampleConfig | None = None
     """The query points in place of ``pose.zoom_samples``."""
+    ncf_ray_band: float = 0.0
+    """The NCF run's test-time ray band B (0: none), chosen on a tuning draw and stored with
+    the run once it is trained (:meth:`ncf.runs.Run.with_test_defaults`)."""
 
 
 THIN_OBJECT = ObjectTraining(preset="zoom-96", zoom_samples=ZoomSampleConfig(along_rays=4_000))
@@ -164,11 +167,15 @@ def train_models(
     from ncf.training.loop import train
 
     done = {}
+    per_object = dict(recipe.pose_objects_training)
     for name, cfg in training_configs(data, runs, recipe).items():
         if names is None or name in names:
             total = cfg.steps
             train(cfg, resume=True, progress=lambda log, n=name, k=total: progress(n, log.step, k))
             done[name] = Path(cfg.out)
+            if cfg.method == "ncf":
+                band = per_object.get(cfg.obj_ids[0], ObjectTraining()).ncf_ray_band
+                Run.read(cfg.out).with_test_defaults(ray_band=band)
     return done
 
 

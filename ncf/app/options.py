@@ -37,7 +37,7 @@ MINIMUM: dict[str, float] = {
 POSITIVE = {"lr", "step_mm", "threshold_mm", "threshold_px", "epochs", "per_view", "ball_radius",
             "num_images", "scene_size", "width", "height", "supersample", "depth_scale",
             "size", "fill", "cells", "depth_extent", "focal", "zoom_cells",
-            "zoom_depth_extent", "near_delta", "ray_band"}  # fmt: skip
+            "zoom_depth_extent", "near_delta"}  # fmt: skip
 MAXIMUM: dict[str, float] = {
     "roll_deg": 180.0, "levels": 4, "jitter_scale": 0.9, "occluded_share": 1.0,
     "partial_view_share": 1.0, "ground_plane_share": 1.0, "photo_share": 1.0, "blur_share": 1.0,

@@ -91,6 +91,12 @@ class ZoomNcfEstimator(NetworkEstimator):
         c = self.config
         self.planner = ZoomPlanner(self.run, self.cfg.zoom, c.zoom_depth_extent, c.zoom_cells)
 
+    @property
+    def ray_band(self) -> float:
+        """The ray band B in query voxels: the inference config's, else the run's (0: none)."""
+        given = self.config.ray_band
+        return self.cfg.zoom.ray_band if given is None else given
+
     @torch.inference_mode()
     def features(self, zoomed_rgb: np.ndarray) -> torch.Tensor:
         with self.autocast():
@@ -146,9 +152,9 @@ class ZoomNcfEstimator(NetworkEstimator):
             points, evaluations = search.points, search.evaluations
         sdf, coords, inside = self.field(maps, zoom, points, obj_id)
         keep = np.flatnonzero(inside & (np.abs(sdf) < delta))
-        if self.config.ray_band is not None:
-            along = ray_median_band(points[keep], step, self.config.ray_band * step)
-            keep = keep[along]
+        band = self.ray_band
+        if band > 0:
+            keep = keep[ray_median_band(points[keep], step, band * step)]
         pts_cam = np.asarray(points[keep], np.float64) @ zoom.R  # x_cam = Rᵀ x_zoom, as rows
         found = Correspondences(pts_cam, coords[keep], sdf[keep], np.zeros(len(keep), bool))
         return found, evaluations

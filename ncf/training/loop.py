@@ -28,7 +28,15 @@ from ncf.inference.zoom import sphere_box_ratio
 from ncf.methods.base import Method, Targets, resolve_precision
 from ncf.methods.registry import method_of, resolve_device
 from ncf.models.losses import LossTerms
-from ncf.runs import Run, RunObject, check_resume, checkpoint_step, read_csv, vertices_digest
+from ncf.runs import (
+    Run,
+    RunObject,
+    check_resume,
+    checkpoint_step,
+    kept_test_defaults,
+    read_csv,
+    vertices_digest,
+)
 from ncf.training.validation import validate
 
 
@@ -177,6 +185,8 @@ def train(
         steps = math.ceil(cfg.epochs * len(dataset) / (cfg.batch_size * world))
         cfg = dataclasses.replace(cfg, steps=max(steps, 1), epochs=None)
     model_cfg = method.prepare(model_cfg, dataset, cfg)
+    if resume:
+        model_cfg = kept_test_defaults(model_cfg, cfg.out)
     torch.manual_seed(cfg.seed)
     model = method.network(model_cfg, len(dataset.objects)).to(device)
     optimizer = make_optimizer(model, cfg)

@@ -162,7 +162,7 @@ def test_estimate_one_image_writes_json_and_overlay(tiny_run, toy_root, tmp_path
         (["--K", "300,300,160,120", "--depth-range", "300,800"], "--json"),
         (["--K", "300,300,160,120", "--near-probability", "1"], "--near-probability"),
         (["--K", "300,300,160,120", "--near-test", "sdf"], "--near-test"),
-        (["--K", "300,300,160,120", "--ray-band", "0"], "--ray-band"),
+        (["--K", "300,300,160,120", "--ray-band", "-1"], "--ray-band"),
     ],
 )
 def test_estimate_bad_options_exit_2(tiny_run, toy_root, tmp_path, extra, message):

@@ -135,3 +135,27 @@ def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
     headed.train["near_weight"] = 0.1
     assert recipe_of([headed, run("zoom", 20_000)])["near_weight"] == "0 / 0.1"
     assert recipe_of([headed])["near_weight"] == "0.1"
+
+
+def test_the_recipe_stores_an_objects_ray_band_with_its_trained_ncf_run(toy_root, tmp_path,
+                                                                        monkeypatch):  # fmt: skip
+    """``ObjectTraining.ncf_ray_band`` reaches the NCF run's config.json once it is trained (a
+    tiny zoom run stands in for the training); the recipe's other runs get none."""
+    import ncf.training.loop
+    from ncf.app.demo import ObjectTraining, train_models
+    from ncf.config import TrainConfig, ZoomSampleConfig
+    from ncf.runs import Run
+    from ncf.training.loop import train
+
+    samples = ZoomSampleConfig(near_surface=400, in_sphere=50, in_ball=100, inside=100,
+                               outside=100, per_view=64)  # fmt: skip
+    stand_in = tmp_path / "stand_in"
+    train(TrainConfig(dataset=str(toy_root), split="test", obj_ids=(1,), out=str(stand_in),
+                      preset="zoom-tiny", steps=2, batch_size=2, zoom_samples=samples))  # fmt: skip
+    monkeypatch.setattr(ncf.training.loop, "train",
+                        lambda cfg, resume, progress: shutil.copytree(stand_in, cfg.out))
+    recipe = DemoRecipe(pose_objects_training=((4, ObjectTraining(ncf_ray_band=2.0)),))
+    done = train_models(tmp_path / "data", tmp_path / "runs", recipe,
+                        names=("ruler_ncf", "box_ncf"))  # fmt: skip
+    assert Run.read(done["ruler_ncf"]).model.zoom.ray_band == 2.0
+    assert Run.read(done["box_ncf"]).model.zoom.ray_band == 0.0

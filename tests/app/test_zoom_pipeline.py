@@ -86,3 +86,21 @@ def test_visualize_a_full_image_baseline_run(tiny_baseline_run, toy_root, tmp_pa
     invoke("visualize", "--run", tiny_baseline_run, "--dataset", toy_root, "--scene-id", "1",
            "--im-id", "0", "--out", tmp_path)  # fmt: skip
     assert (tmp_path / "overlay.png").is_file() and not (tmp_path / "mesh.ply").exists()
+
+
+def test_defaults_stores_a_runs_test_time_settings_and_refuses_bad_ones(runs, tmp_path):
+    import shutil
+
+    run = shutil.copytree(runs / "ncf", tmp_path / "ncf")
+    assert "ray band none; query voxel diameter / 16" in invoke("defaults", run).output
+    stored = invoke("defaults", run, "--ray-band", "2", "--zoom-cells", "12").output
+    assert "ray band 2 voxels; query voxel diameter / 12" in stored
+    assert json.loads((run / "config.json").read_text())["model"]["zoom"]["ray_band"] == 2.0
+    before = (run / "config.json").read_text()
+    for args, message in (([run, "--ray-band", "-1"], "--ray-band"),
+                          ([run, "--zoom-cells", "0"], "--zoom-cells"),
+                          ([runs / "bl", "--ray-band", "2"], "the ray band is NCF's"),
+                          ([tmp_path, "--ray-band", "2"], "config.json")):  # fmt: skip
+        result = runner.invoke(app, ["defaults", *map(str, args)])
+        assert result.exit_code == 2 and message in result.output, result.output
+    assert (run / "config.json").read_text() == before

@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from ncf.errors import DataError
 from ncf.inference.detections import GtDetections
 from ncf.methods.base import Targets
 from ncf.methods.registry import load_estimator, method_of
+from ncf.runs import Run
 from ncf.training.loop import train
 
 SAMPLES = ZoomSampleConfig(near_surface=600, in_sphere=100, in_ball=200, along_rays=200,
@@ -216,6 +218,50 @@ def test_the_ray_band_keeps_the_middle_of_a_thick_run(zoom_run, toy_root):
     assert 30 < found[1.0].num_correspondences < 0.6 * found[None].num_correspondences
     assert np.median(distance[1.0]) < 0.6 * np.median(distance[None])
     np.testing.assert_allclose(found[1.0].cam_t_obj, gt.cam_t_obj, atol=1e-3)  # exact coordinates
+
+
+def test_a_run_carries_its_ray_band_and_an_option_overrides_it(zoom_run, toy_root, tmp_path):
+    """A run given B = 1 after training (``Run.with_test_defaults``, as ``ncf defaults RUN
+    --ray-band 1`` does) fits what an explicit ``ray_band`` 1 fits on the plain run; an
+    explicit 0 on it fits what the plain run fits by default (no band, the paper's)."""
+    scene, im_id, gt, _posed, field, box = planted_field(toy_root, surface_within_mm=12.0)
+    banded = shutil.copytree(zoom_run, tmp_path / "banded")
+    Run.read(banded).with_test_defaults(ray_band=1.0)
+
+    def correspondences(run, band) -> int:
+        config = InferenceConfig(ray_band=band, zoom_refine=0)
+        estimator = load_estimator(run, config=config)
+        estimator.field = field
+        (found,) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, gt.obj_id,
+                                      boxes=[box], return_correspondences=True)  # fmt: skip
+        return found.num_correspondences
+
+    plain, narrow = correspondences(zoom_run, None), correspondences(zoom_run, 1.0)
+    assert narrow < 0.6 * plain
+    assert correspondences(banded, None) == narrow
+    assert correspondences(banded, 0.0) == plain
+
+
+def test_resumed_training_keeps_the_runs_test_defaults(toy_root, tmp_path):
+    out = tmp_path / "run"
+    train(zoom_config(toy_root, out, steps=3))
+    Run.read(out).with_test_defaults(ray_band=2.0, cells=12)
+    train(zoom_config(toy_root, out, steps=6), resume=True)
+    zoom = Run.read(out).model.zoom
+    assert (zoom.ray_band, zoom.cells, zoom.depth_extent) == (2.0, 12, 2.0)
+    train(zoom_config(toy_root, tmp_path / "fresh", steps=3))  # a new run starts from the preset
+    assert Run.read(tmp_path / "fresh").model.zoom.ray_band == 0.0
+
+
+def test_test_defaults_refuse_what_is_not_a_test_time_default(zoom_run, tmp_path):
+    run = Run.read(shutil.copytree(zoom_run, tmp_path / "run"))
+    before = (run.path / "config.json").read_text()
+    with pytest.raises(ValueError, match="size is not a test-time default"):
+        run.with_test_defaults(size=48)
+    bl = dataclasses.replace(run, method="bl-full")
+    with pytest.raises(ValueError, match="the ray band is NCF's"):
+        bl.with_test_defaults(ray_band=2.0)
+    assert (run.path / "config.json").read_text() == before  # nothing half-written
 
 
 def test_a_zoomed_baseline_trains_and_estimates_from_boxes(toy_root, tmp_path):
