@@ -192,7 +192,8 @@ def find_runs(folder: Path | None = None) -> dict[str, list[Run]]:
 
 def recipe_of(runs: list[Run]) -> dict:
     """The training settings of the runs, for the report; ``preset``, ``steps`` (the steps
-    the weights actually had) and ``near_weight`` (λ_n of NCF's near-surface head; "" for none)
+    the weights actually had), ``near_weight`` (λ_n of NCF's near-surface head; "" for none)
+    and ``ray_band`` (the test-time ray bands the runs carry and their objects; "" for none)
     are text, each distinct value of the runs once."""
     train = runs[0].train
     settings = {"preset": " / ".join(sorted({run.train["preset"] for run in runs}))}
@@ -202,6 +203,12 @@ def recipe_of(runs: list[Run]) -> dict:
     settings["steps"] = " / ".join(str(s) for s in steps)
     near = sorted({run.train.get("near_weight", 0.0) for run in runs})
     settings["near_weight"] = " / ".join(f"{w:g}" for w in near) if any(near) else ""
+    bands = [(run.model.zoom.ray_band, run.obj_ids) for run in runs
+             if run.model.zoom is not None and run.model.zoom.ray_band > 0]  # fmt: skip
+    settings["ray_band"] = ", ".join(
+        f"{band:g} (object{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))})"
+        for band, ids in sorted(bands)
+    )
     return settings
 
 

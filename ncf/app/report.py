@@ -255,8 +255,9 @@ def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: di
                 f"on {recipe.train_images} synthetic images")  # fmt: skip
 
     def head(trained: dict) -> str:
-        weight = trained["near_weight"]  # recipe_of's text: "" for none
-        return f", near-surface head λ_n {weight}" if weight else ""
+        weight, band = trained["near_weight"], trained["ray_band"]  # recipe_of's: "" for none
+        return (f", near-surface head λ_n {weight}" if weight else "") + (
+            f", ray band {band}" if band else "")  # fmt: skip
 
     have = "; ".join(f"{name}: objects {', '.join(map(str, sorted(m.estimators)))}, "
                      f"{m.trained['steps']} steps{head(m.trained)}"

@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import shutil
 
@@ -120,11 +121,14 @@ def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
     from types import SimpleNamespace
 
     from ncf.app.demo import recipe_of
+    from ncf.config import ZoomConfig, preset
 
-    def run(preset, steps):
-        train = {"preset": preset, "batch_size": 16, "lr": 1e-3, "optimizer": "adam",
+    def run(name, steps, band=0.0, obj_ids=(1,)):
+        train = {"preset": name, "batch_size": 16, "lr": 1e-3, "optimizer": "adam",
                  "roll_deg": 180.0, "steps": 20_000}  # fmt: skip
-        return SimpleNamespace(train=train, trained_steps=lambda: steps)
+        model = dataclasses.replace(preset("zoom"), zoom=ZoomConfig(ray_band=band))
+        return SimpleNamespace(train=train, trained_steps=lambda: steps, model=model,
+                               obj_ids=obj_ids)  # fmt: skip
 
     settings = recipe_of([run("zoom", 20_000), run("zoom-96", 20_000), run("zoom", 7_500)])
     assert settings["preset"] == "zoom / zoom-96"
@@ -135,6 +139,9 @@ def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
     headed.train["near_weight"] = 0.1
     assert recipe_of([headed, run("zoom", 20_000)])["near_weight"] == "0 / 0.1"
     assert recipe_of([headed])["near_weight"] == "0.1"
+    assert settings["ray_band"] == ""
+    banded = [run("zoom", 20_000, 2.0, (4,)), run("zoom", 20_000), run("zoom", 20_000, 1.5, (1, 2))]
+    assert recipe_of(banded)["ray_band"] == "1.5 (objects 1, 2), 2 (object 4)"
 
 
 def test_the_recipe_stores_an_objects_ray_band_with_its_trained_ncf_run(toy_root, tmp_path,
