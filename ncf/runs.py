@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import shutil
 from dataclasses import asdict, dataclass, replace
@@ -222,6 +223,12 @@ class Run:
                              f"{', '.join(sorted(TEST_DEFAULTS))}")  # fmt: skip
         if "ray_band" in changes and self.method != "ncf":
             raise ValueError(f"{self.path}: the ray band is NCF's, this is a {self.method} run")
+        for name, value in changes.items():
+            positive = name != "ray_band"  # a band of 0 is none; cells and extents are > 0
+            number = isinstance(value, (int, float)) and math.isfinite(value)
+            if not number or value < 0 or (positive and value == 0):
+                raise ValueError(f"{name} must be a finite number {'>' if positive else '≥'} 0, "
+                                 f"got {value!r}")  # fmt: skip
         zoom = replace(self.model.zoom, **changes)
         changed = replace(self, model=replace(self.model, zoom=zoom))
         changed.write_config()

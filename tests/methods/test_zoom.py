@@ -258,6 +258,9 @@ def test_test_defaults_refuse_what_is_not_a_test_time_default(zoom_run, tmp_path
     before = (run.path / "config.json").read_text()
     with pytest.raises(ValueError, match="size is not a test-time default"):
         run.with_test_defaults(size=48)
+    for name, bad in (("ray_band", -1.0), ("cells", 0), ("depth_extent", float("nan"))):
+        with pytest.raises(ValueError, match=f"{name} must be a finite number"):
+            run.with_test_defaults(**{name: bad})
     bl = dataclasses.replace(run, method="bl-full")
     with pytest.raises(ValueError, match="the ray band is NCF's"):
         bl.with_test_defaults(ray_band=2.0)
