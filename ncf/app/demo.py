@@ -107,6 +107,10 @@ class DemoRecipe:
             elevation_range=self.elevation_range,
         )
 
+    def object_training(self, obj_id: int) -> ObjectTraining:
+        """What ``obj_id``'s runs change in ``pose`` (nothing for most objects)."""
+        return dict(self.pose_objects_training).get(obj_id, ObjectTraining())
+
     def test_split(self, seed: int | None = None) -> str:
         """The test split's folder: ``test`` for the default seed, ``test<seed>`` for others."""
         return "test" if seed in (None, self.test_seed) else f"test{seed}"
@@ -136,9 +140,8 @@ def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
     detector of all four objects."""
     common = {"dataset": str(data), "split": recipe.train_split, "val_split": recipe.val_split}
     configs = {}
-    per_object = dict(recipe.pose_objects_training)
     for obj_id in recipe.pose_objects:
-        changes = per_object.get(obj_id, ObjectTraining())
+        changes = recipe.object_training(obj_id)
         pose = dataclasses.replace(
             recipe.pose,
             preset=changes.preset or recipe.pose.preset,
@@ -167,14 +170,13 @@ def train_models(
     from ncf.training.loop import train
 
     done = {}
-    per_object = dict(recipe.pose_objects_training)
     for name, cfg in training_configs(data, runs, recipe).items():
         if names is None or name in names:
             total = cfg.steps
             train(cfg, resume=True, progress=lambda log, n=name, k=total: progress(n, log.step, k))
             done[name] = Path(cfg.out)
             if cfg.method == "ncf":
-                band = per_object.get(cfg.obj_ids[0], ObjectTraining()).ncf_ray_band
+                band = recipe.object_training(cfg.obj_ids[0]).ncf_ray_band
                 Run.read(cfg.out).with_test_defaults(ray_band=band)
     return done
 
