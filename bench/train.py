@@ -1,8 +1,9 @@
 """Training throughput per method, preset and precision, against the machine's matmul rate.
 
 For each method, preset and precision (fp32; bf16 autocast where the device computes it
-natively, or as asked with --precisions): the median time of a training step (data preparation
-of the batch, forward of all stacks, the loss, backward, Adam) on real examples of a BOP split
+natively, or as asked with --precisions) and zoom-mode query points (or baseline pixels) per
+view: the median time of a training step (data preparation of the batch, forward of all
+stacks, the loss, backward, Adam) on real examples of a BOP split
 (each method's own dataset: full-image examples, or zoom examples with cached query points or
 pixels), the training views per second that gives on this many threads, the FLOPs of the model
 step (torch's FLOP counter) and its FLOP rate as a share of a large square matmul's rate in that
@@ -11,7 +12,7 @@ worker must keep up with.
 
     OMP_NUM_THREADS=1 .venv/bin/python bench/train.py --data outputs/demo_training/data \\
         [--methods ncf bl-full] [--presets tiny zoom] [--batch 4 16] [--steps 5] [--obj-ids 1] \\
-        [--precisions fp32 bf16] [--layouts contiguous channels_last]
+        [--precisions fp32 bf16] [--layouts contiguous channels_last] [--per-view 1024 4096]
 """
 
 from __future__ import annotations
@@ -24,17 +25,19 @@ import torch
 from _common import matmul_rate
 from torch.utils.flop_counter import FlopCounterMode
 
-from ncf.config import TrainConfig, preset
+from ncf.config import TrainConfig, ZoomSampleConfig, preset
 from ncf.methods.base import Targets, native_bf16
 from ncf.methods.registry import METHOD_NAMES, method_of
 
 
 def measure(method_name: str, name: str, precision: str, batch: int, data: str, split: str,
-            obj_ids, steps: int, device: str = "cpu", layout: str = "contiguous"
-            ) -> dict:  # fmt: skip
+            obj_ids, steps: int, device: str = "cpu", layout: str = "contiguous",
+            samples: ZoomSampleConfig | None = None) -> dict:  # fmt: skip
     """Median seconds of data preparation and of the model step for one batch, the network's
-    weights in ``layout`` (contiguous or channels_last)."""
-    cfg = TrainConfig(data, split, obj_ids, "", preset=name, batch_size=batch)
+    weights in ``layout`` (contiguous or channels_last), zoom mode's examples drawn by
+    ``samples``."""
+    cfg = TrainConfig(data, split, obj_ids, "", preset=name, batch_size=batch,
+                      zoom_samples=samples or ZoomSampleConfig())  # fmt: skip
     model_cfg = preset(name)
     method = method_of(method_name, model_cfg)
     dataset = method.dataset(cfg, split, model_cfg, True, 0)
@@ -94,7 +97,12 @@ def main() -> None:
         default=["contiguous"],
         help="the network's weight layout in training",
     )
+    parser.add_argument("--per-view", nargs="+", type=int, default=[ZoomSampleConfig.per_view],
+                        help="zoom-mode NCF query points per view (the baselines: this many "
+                             "pixels in the mask and as many elsewhere)")  # fmt: skip
     args = parser.parse_args()
+    if min(args.per_view) < 1:
+        parser.error(f"--per-view must be at least 1, got {min(args.per_view)}")
     precisions = args.precisions or (
         ["fp32", "bf16"] if native_bf16(torch.device(args.device)) else ["fp32"]
     )
@@ -105,18 +113,22 @@ def main() -> None:
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {args.device}; "
           f"2048² matmul: {rates}; {args.data} {args.split}, objects {args.obj_ids}",
           flush=True)  # fmt: skip
-    head = ("method", "preset", "prec", "batch", "data s", "step s", "views/s", "GFLOP/step",
-            "of matmul", "data share")  # fmt: skip
+    head = ("method", "preset", "prec", "batch", "per view", "data s", "step s", "views/s",
+            "GFLOP/step", "of matmul", "data share")  # fmt: skip
     print(" ".join(f"{h:>10}" for h in head), f"{'layout':>13}", flush=True)
-    configurations = ((m, n, p, lay, b) for m in args.methods for n in args.presets
-                      for p in precisions for lay in args.layouts for b in args.batch)  # fmt: skip
-    for method_name, name, precision, layout, batch in configurations:
+    configurations = ((m, n, p, lay, b, v) for m in args.methods for n in args.presets
+                      for p in precisions for lay in args.layouts for b in args.batch
+                      for v in args.per_view)  # fmt: skip
+    for method_name, name, precision, layout, batch, per_view in configurations:
+        samples = ZoomSampleConfig(per_view=per_view, mask_pixels=per_view,
+                                   other_pixels=per_view)  # fmt: skip
         r = measure(method_name, name, precision, batch, args.data, args.split, obj_ids,
-                    args.steps, args.device, layout)  # fmt: skip
+                    args.steps, args.device, layout, samples)  # fmt: skip
         views = batch / (r["data"] + r["step"])
         rate = r["gflop"] / r["step"] / ceilings[precision]
         share = r["data"] / (r["data"] + r["step"])
-        print(f"{method_name:>10} {name:>10} {precision:>10} {batch:>10} {r['data']:>10.3f} "
+        print(f"{method_name:>10} {name:>10} {precision:>10} {batch:>10} {per_view:>10} "
+              f"{r['data']:>10.3f} "
               f"{r['step']:>10.3f} {views:>10.1f} {r['gflop']:>10.1f} {rate:>10.0%} "
               f"{share:>10.0%} {layout:>13}", flush=True)  # fmt: skip
 

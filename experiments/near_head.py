@@ -3,7 +3,9 @@ trains it) with another λ_n for its near-surface head (``--near-weight``; the r
 0 is the paper's field without the head; ``--delta``: the head's own δ; ``--along-rays N``:
 N query-point candidates on the camera rays through the surface, the ruler's recipe, on
 another object; ``--preset``: another network, e.g. ``zoom-large``, a capacity lever; ``--lr``:
-another peak learning rate of the cosine schedule; ``--seed``: another training seed, the same
+another peak learning rate of the cosine schedule; ``--per-view N``: N query points per
+training example instead of the recipe's 1,024 (more supervision per image for the same
+image network's cost); ``--seed``: another training seed, the same
 recipe, for the spread between two runs of it), into
 outputs/levers/RUN_near (or ``--out``: another setting's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
@@ -33,6 +35,8 @@ correspondences against the GT. The head was measured with it before it joined t
         --preset zoom-96-large --out outputs/levers/ruler_ncf_near-large
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --seed 1 --out outputs/levers/box_ncf_near-bf16-seed1  # beside the control: the spread
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --per-view 2048 --out outputs/levers/box_ncf_near-pv2048   # query points per view
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -62,6 +66,8 @@ def main() -> None:
     parser.add_argument("--along-rays", type=int, default=None,
                         help="query-point candidates on the rays through the surface "
                              "(default: the recipe's for the object; the ruler's: 4000)")
+    parser.add_argument("--per-view", type=int, default=None,
+                        help="query points per training example (default: the recipe's, 1024)")
     parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
     parser.add_argument("--lr", type=float, default=None,
                         help="the cosine schedule's peak learning rate (default: the recipe's)")
@@ -90,6 +96,11 @@ def main() -> None:
     if args.along_rays is not None:
         samples = dataclasses.replace(cfg.zoom_samples, along_rays=args.along_rays)
         cfg = dataclasses.replace(cfg, zoom_samples=samples)
+    if args.per_view is not None:
+        if args.per_view < 1:
+            parser.error(f"--per-view must be at least 1, got {args.per_view}")
+        cfg = dataclasses.replace(cfg, zoom_samples=dataclasses.replace(cfg.zoom_samples,
+                                                                        per_view=args.per_view))
 
     def show(log) -> None:
         print(f"\r{cfg.out}: {log.step}/{cfg.steps}", end="", flush=True)
