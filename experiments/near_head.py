@@ -36,7 +36,7 @@ correspondences against the GT. The head was measured with it before it joined t
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --seed 1 --out outputs/levers/box_ncf_near-bf16-seed1  # beside the control: the spread
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
-        --per-view 2048 --out outputs/levers/box_ncf_near-pv2048   # query points per view
+        --per-view 2048 --steps 10000 --out outputs/levers/box_ncf_near-pv2048  # the same points
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
