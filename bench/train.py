@@ -3,9 +3,9 @@
 For each method, preset and precision (fp32; bf16 autocast where the device computes it
 natively, or as asked with --precisions) and zoom-mode query points (or baseline pixels) per
 view: the median time of a training step (data preparation of the batch, forward of all
-stacks, the loss, backward, Adam) on real examples of a BOP split
-(each method's own dataset: full-image examples, or zoom examples with cached query points or
-pixels), the training views per second that gives on this many threads, the FLOPs of the model
+stacks, the loss, backward, Adam) on real examples of a BOP split (each method's own
+dataset: full-image examples, or zoom examples with cached query points or pixels), the
+training views per second that gives on this many threads, the FLOPs of the model
 step (torch's FLOP counter) and its FLOP rate as a share of a large square matmul's rate in that
 precision, measured here first; and the data preparation's share of the step — what a DataLoader
 worker must keep up with.
@@ -128,9 +128,8 @@ def main() -> None:
         rate = r["gflop"] / r["step"] / ceilings[precision]
         share = r["data"] / (r["data"] + r["step"])
         print(f"{method_name:>10} {name:>10} {precision:>10} {batch:>10} {per_view:>10} "
-              f"{r['data']:>10.3f} "
-              f"{r['step']:>10.3f} {views:>10.1f} {r['gflop']:>10.1f} {rate:>10.0%} "
-              f"{share:>10.0%} {layout:>13}", flush=True)  # fmt: skip
+              f"{r['data']:>10.3f} {r['step']:>10.3f} {views:>10.1f} {r['gflop']:>10.1f} "
+              f"{rate:>10.0%} {share:>10.0%} {layout:>13}", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

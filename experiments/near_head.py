@@ -5,8 +5,8 @@ N query-point candidates on the camera rays through the surface, the ruler's rec
 another object; ``--preset``: another network, e.g. ``zoom-large``, a capacity lever; ``--lr``:
 another peak learning rate of the cosine schedule; ``--per-view N``: N query points per
 training example instead of the recipe's 1,024 (more supervision per image for the same
-image network's cost); ``--seed``: another training seed, the same
-recipe, for the spread between two runs of it), into
+image network's cost); ``--seed``: another training seed, the same recipe, for the spread
+between two runs of it), into
 outputs/levers/RUN_near (or ``--out``: another setting's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
 views and seconds) sits beside the shipped run's, ncf/weights/RUN/val.csv; ``run_draws.sh``
@@ -93,14 +93,13 @@ def main() -> None:
                               precision=args.precision or cfg.precision,
                               lr=args.lr or cfg.lr,
                               seed=cfg.seed if args.seed is None else args.seed)  # fmt: skip
-    if args.along_rays is not None:
-        samples = dataclasses.replace(cfg.zoom_samples, along_rays=args.along_rays)
-        cfg = dataclasses.replace(cfg, zoom_samples=samples)
-    if args.per_view is not None:
-        if args.per_view < 1:
-            parser.error(f"--per-view must be at least 1, got {args.per_view}")
-        cfg = dataclasses.replace(cfg, zoom_samples=dataclasses.replace(cfg.zoom_samples,
-                                                                        per_view=args.per_view))
+    if args.per_view is not None and args.per_view < 1:
+        parser.error(f"--per-view must be at least 1, got {args.per_view}")
+    samples = {name: value for name, value in (("along_rays", args.along_rays),
+                                               ("per_view", args.per_view)) if value is not None}
+    if samples:
+        zoom_samples = dataclasses.replace(cfg.zoom_samples, **samples)
+        cfg = dataclasses.replace(cfg, zoom_samples=zoom_samples)
 
     def show(log) -> None:
         print(f"\r{cfg.out}: {log.step}/{cfg.steps}", end="", flush=True)
