@@ -5,7 +5,9 @@ N query-point candidates on the camera rays through the surface, the ruler's rec
 another object; ``--preset``: another network, e.g. ``zoom-large``, a capacity lever; ``--lr``:
 another peak learning rate of the cosine schedule; ``--per-view N``: N query points per
 training example instead of the recipe's 1,024 (more supervision per image for the same
-image network's cost); ``--seed``: another training seed, the same recipe, for the spread
+image network's cost); ``--batch N``: N training examples per step instead of the recipe's 16,
+with the schedule unchanged in views (its steps, warm-up and validation, checkpoint and log
+intervals scaled by 16 / N); ``--seed``: another training seed, the same recipe, for the spread
 between two runs of it), into
 outputs/levers/RUN_near (or ``--out``: another setting's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
@@ -37,6 +39,8 @@ correspondences against the GT. The head was measured with it before it joined t
         --seed 1 --out outputs/levers/box_ncf_near-bf16-seed1  # beside the control: the spread
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --per-view 2048 --steps 10000 --out outputs/levers/box_ncf_near-pv2048  # the same points
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --batch 8 --out outputs/levers/box_ncf_near-batch8     # 40,000 steps: the same views
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -49,7 +53,7 @@ from pathlib import Path
 from typing import get_args
 
 from ncf.app.demo import training_configs
-from ncf.config import PRESETS, Precision
+from ncf.config import PRESETS, Precision, TrainConfig
 from ncf.errors import DataError
 from ncf.training.loop import train
 
@@ -68,7 +72,11 @@ def main() -> None:
                              "(default: the recipe's for the object; the ruler's: 4000)")
     parser.add_argument("--per-view", type=int, default=None,
                         help="query points per training example (default: the recipe's, 1024)")
-    parser.add_argument("--steps", type=int, default=None, help="default: the recipe's")
+    parser.add_argument("--batch", type=int, default=None,
+                        help="training examples per step (default: the recipe's, 16); the "
+                             "schedule stays the same in views")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="default: the recipe's (with --batch: the same views)")
     parser.add_argument("--lr", type=float, default=None,
                         help="the cosine schedule's peak learning rate (default: the recipe's)")
     parser.add_argument("--seed", type=int, default=None,
@@ -88,6 +96,8 @@ def main() -> None:
         parser.error(f"not an NCF run of the recipe: {args.run} (one of {names})")
     cfg = configs[args.run]
     out = args.out or RUNS / f"{args.run}_near"
+    if args.batch is not None:
+        cfg = same_views(cfg, args.batch, parser)
     cfg = dataclasses.replace(cfg, near_weight=args.weight, near_delta=args.delta, out=str(out),
                               steps=args.steps or cfg.steps, preset=args.preset or cfg.preset,
                               precision=args.precision or cfg.precision,
@@ -109,6 +119,25 @@ def main() -> None:
     except DataError as error:
         parser.exit(2, f"error: {error}\n")
     print(f"\n{cfg.out}: val.csv beside ncf/weights/{args.run}/val.csv")
+
+
+def same_views(cfg: TrainConfig, batch: int, parser: argparse.ArgumentParser) -> TrainConfig:
+    """``cfg`` with ``batch`` examples per step and its step counts scaled by the old batch over
+    ``batch``: the schedule and the validations fall at the same views seen (checkpoints and log
+    rows, which do not change the learning, at the nearest step)."""
+    for field in ("steps", "warmup_steps", "val_every"):
+        if batch < 1 or (cfg.batch_size * getattr(cfg, field)) % batch:
+            parser.error(f"--batch {batch} does not divide the recipe's {field} "
+                         f"({getattr(cfg, field)} steps of {cfg.batch_size}) into whole steps")
+
+    def scaled(steps: int) -> int:
+        return max(1, round(cfg.batch_size * steps / batch))
+
+    return dataclasses.replace(cfg, batch_size=batch, steps=scaled(cfg.steps),
+                               warmup_steps=scaled(cfg.warmup_steps),
+                               val_every=scaled(cfg.val_every),
+                               checkpoint_every=scaled(cfg.checkpoint_every),
+                               log_every=scaled(cfg.log_every))  # fmt: skip
 
 
 if __name__ == "__main__":

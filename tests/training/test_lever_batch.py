@@ -1,0 +1,35 @@
+"""The batch lever of ``experiments/near_head.py``: a smaller batch over more steps keeps the
+recipe's schedule, validations and budget at the same views seen."""
+
+import argparse
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from ncf.app.demo import POSE_TRAINING
+
+SCRIPT = Path(__file__).resolve().parents[2] / "experiments" / "near_head.py"
+
+
+def near_head():
+    spec = importlib.util.spec_from_file_location("near_head", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("batch", [8, 32])
+def test_a_batch_keeps_the_schedule_in_views(batch):
+    recipe = POSE_TRAINING
+    cfg = near_head().same_views(recipe, batch, argparse.ArgumentParser())
+    assert cfg.batch_size == batch
+    for field in ("steps", "warmup_steps", "val_every"):
+        assert batch * getattr(cfg, field) == recipe.batch_size * getattr(recipe, field), field
+    assert cfg.lr == recipe.lr and cfg.schedule == recipe.schedule
+
+
+def test_a_batch_that_does_not_divide_the_views_is_refused():
+    with pytest.raises(SystemExit) as exit_:
+        near_head().same_views(POSE_TRAINING, 7, argparse.ArgumentParser(prog="near_head.py"))
+    assert exit_.value.code == 2
