@@ -40,7 +40,7 @@ correspondences against the GT. The head was measured with it before it joined t
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --per-view 2048 --steps 10000 --out outputs/levers/box_ncf_near-pv2048  # the same points
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
-        --batch 8 --out outputs/levers/box_ncf_near-batch8     # 40,000 steps: the same views
+        --batch 32 --out outputs/levers/box_ncf_near-batch32   # 10,000 steps: the same views
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
