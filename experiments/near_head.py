@@ -125,8 +125,10 @@ def same_views(cfg: TrainConfig, batch: int, parser: argparse.ArgumentParser) ->
     """``cfg`` with ``batch`` examples per step and its step counts scaled by the old batch over
     ``batch``: the schedule and the validations fall at the same views seen (checkpoints and log
     rows, which do not change the learning, at the nearest step)."""
+    if batch < 1:
+        parser.error(f"--batch must be at least 1, got {batch}")
     for field in ("steps", "warmup_steps", "val_every"):
-        if batch < 1 or (cfg.batch_size * getattr(cfg, field)) % batch:
+        if (cfg.batch_size * getattr(cfg, field)) % batch:
             parser.error(f"--batch {batch} does not divide the recipe's {field} "
                          f"({getattr(cfg, field)} steps of {cfg.batch_size}) into whole steps")
 

@@ -29,7 +29,8 @@ def test_a_batch_keeps_the_schedule_in_views(batch):
     assert cfg.lr == recipe.lr and cfg.schedule == recipe.schedule
 
 
-def test_a_batch_that_does_not_divide_the_views_is_refused():
+@pytest.mark.parametrize("batch", [7, 0])
+def test_a_batch_that_does_not_divide_the_views_is_refused(batch):
     with pytest.raises(SystemExit) as exit_:
-        near_head().same_views(POSE_TRAINING, 7, argparse.ArgumentParser(prog="near_head.py"))
+        near_head().same_views(POSE_TRAINING, batch, argparse.ArgumentParser(prog="near_head.py"))
     assert exit_.value.code == 2
