@@ -338,6 +338,10 @@ class TrainConfig:
     near_delta: float | None = None
     """NCF with a near-surface head: the head's own δ in mm, its target |s| < this (None: the
     SDF's δ; LossConfig.near_delta)."""
+    init_from: str | None = None
+    """A run folder whose weights start this run (a fresh optimizer and schedule): a curriculum's
+    later stage, or another object's network as a starting point; its method and network must
+    be this run's (None: a random start)."""
     samples: SampleConfig = dataclasses.field(default_factory=SampleConfig)
     """Full-image query points per training image (the paper's counts by default)."""
     zoom_samples: ZoomSampleConfig = dataclasses.field(default_factory=ZoomSampleConfig)

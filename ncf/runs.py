@@ -442,13 +442,17 @@ def is_run_folder(path: str | Path) -> bool:
     return (Path(path) / CONFIG).is_file() and (Path(path) / WEIGHTS).is_file()
 
 
-def load_weights(model: torch.nn.Module, weights: dict[str, torch.Tensor], path: Path) -> None:
-    """``model.load_state_dict(weights)``, a mismatch reported as one line naming ``path``."""
+def load_weights(model: torch.nn.Module, weights: dict[str, torch.Tensor], path: Path,
+                 against: str = "the run's config") -> None:  # fmt: skip
+    """``model.load_state_dict(weights)``, a mismatch reported as one line naming ``path`` and
+    what the weights were meant to fit (``against``)."""
     try:
         model.load_state_dict(weights)
     except RuntimeError as error:
-        first = str(error).splitlines()[0]
-        raise DataError(path, None, f"does not match the run's config: {first}") from None
+        first = next((line.strip() for line in str(error).splitlines()[1:] if line.strip()),
+                     str(error).splitlines()[0])  # fmt: skip
+        first = first if len(first) <= 200 else first[:199] + "…"  # a list of every key
+        raise DataError(path, None, f"does not match {against}: {first}") from None
 
 
 def append_csv(path: Path, row: dict[str, Any]) -> None:

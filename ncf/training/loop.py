@@ -29,11 +29,14 @@ from ncf.methods.base import Method, Targets, resolve_precision
 from ncf.methods.registry import method_of, resolve_device
 from ncf.models.losses import LossTerms
 from ncf.runs import (
+    CONFIG,
+    WEIGHTS,
     Run,
     RunObject,
     check_resume,
     checkpoint_step,
     kept_test_defaults,
+    load_weights,
     read_csv,
     vertices_digest,
 )
@@ -140,6 +143,30 @@ def _seconds_before(run: Run, step: int) -> float:
     return rows[-1]["seconds"] if rows else 0.0
 
 
+def initial_weights(cfg: TrainConfig, resume: bool) -> dict[str, torch.Tensor] | None:
+    """The weights of run ``cfg.init_from`` that start a new run (None without one, or when
+    the run resumes from its own checkpoint, which needs the source no more: a run folder
+    copied to another machine resumes without it). Checked before any data is prepared: the
+    source must be a run of the same method (its network is checked when it is loaded)."""
+    if cfg.init_from is None or (resume and (checkpoint_step(cfg.out) or 0) > 0):
+        return None
+    source = Path(cfg.init_from)
+    if source.resolve() == Path(cfg.out).resolve():
+        raise DataError("--init-from", None, f"{source} is this run's own folder (use --resume)")
+    run = Run.read(source)
+    if run.method != cfg.method:
+        why = f"a {run.method} run, and this run trains {cfg.method}"
+        raise DataError(source / CONFIG, "method", why)
+    if run.train.get("preset") != cfg.preset:
+        why = f"the {run.train.get('preset')!r} network, and this run's is {cfg.preset!r}"
+        raise DataError(source / CONFIG, "train.preset", why)
+    if (run.model.loss.near_weight > 0) != (cfg.near_weight > 0):
+        has = "has" if run.model.loss.near_weight > 0 else "has no"
+        why = f"the source {has} a near-surface head, and this run's λ_n is {cfg.near_weight}"
+        raise DataError(source / CONFIG, "model.loss.near_weight", why)
+    return run.weights()
+
+
 def check_objects(cfg: TrainConfig, multi_object: bool) -> None:
     if not multi_object and len(cfg.obj_ids) != 1:
         why = f"a full-image preset trains one object, got {len(cfg.obj_ids)} (use a zoom preset)"
@@ -165,6 +192,7 @@ def train(
         check_resume(cfg.out, dataclasses.asdict(cfg))
         if cfg.epochs is None and (checkpoint_step(cfg.out) or 0) >= cfg.steps:
             return []  # finished: return before preparing data (a zoom cache takes minutes)
+    initial = initial_weights(cfg, resume)
     if world > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     model_cfg = preset(cfg.preset)
@@ -196,6 +224,9 @@ def train(
     start = 0
     if resume and run.has_checkpoint():
         start = run.load_checkpoint(model, optimizer)
+    elif initial is not None:
+        load_weights(model, initial, Path(cfg.init_from) / WEIGHTS,
+                     against=f"this run's network (--preset {cfg.preset})")  # fmt: skip
     net = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
     targets = Targets.of(dataset, device)
     if rank == 0:

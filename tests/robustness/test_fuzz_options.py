@@ -138,3 +138,16 @@ def test_tensors_of_the_wrong_shape_are_one_line(tiny_run, toy_root, tmp_path, t
     assert result.exit_code == 2, result.output
     (line,) = result.stderr.strip().splitlines()
     assert target in line and "does not match" in line
+
+
+def test_a_start_from_another_methods_run_is_one_line_and_writes_nothing(
+    tiny_baseline_run, toy_root, tmp_path
+):  # fmt: skip
+    out = tmp_path / "from_bl"
+    result = runner.invoke(app, ["train", "--dataset", str(toy_root), *TINY_RUN_OPTIONS,
+                                 "--out", str(out), "--steps", "2",
+                                 "--init-from", str(tiny_baseline_run)])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    (line,) = result.stderr.strip().splitlines()
+    assert "config.json: method" in line and "bl-visib" in line, line
+    assert not out.exists()

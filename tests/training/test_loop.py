@@ -239,3 +239,60 @@ def test_validation_draws_the_same_points_whatever_the_training_seed(toy_root, t
     for seed in (0, 5):
         train(config(toy_root, tmp_path / str(seed), seed=seed, **validated))
     assert seeds == [(0, 0), (0, VALIDATION_SEED), (5, 5), (5, VALIDATION_SEED)]
+
+
+def test_a_run_starts_from_another_runs_weights_with_a_fresh_optimizer(toy_root, tmp_path):
+    """A curriculum's later stage (or another object's network as a start): --init-from loads
+    the source's weights, float16 ones (as shipped) too; a resumed stage needs the source no
+    more."""
+    import shutil
+
+    from ncf.runs import store_weights_in_float16
+
+    source = tmp_path / "easy"
+    train(config(toy_root, source, steps=3))
+    shipped = shutil.copytree(source, tmp_path / "shipped")
+    store_weights_in_float16(shipped)
+    trained = load_file(str(source / "weights.safetensors"))
+    still = dict(steps=1, lr=1e-12)  # an update too small to move a weight: the start itself
+    train(config(toy_root, tmp_path / "fresh", **still))
+    fresh = load_file(str(tmp_path / "fresh" / "weights.safetensors"))
+    for start, tolerance in ((source, 1e-9), (shipped, 1e-3)):
+        out = tmp_path / f"from_{start.name}"
+        train(config(toy_root, out, init_from=str(start), **still))
+        weights = load_file(str(out / "weights.safetensors"))
+        assert weights.keys() == trained.keys()
+        for key, value in trained.items():
+            assert value.float() == pytest.approx(weights[key].float(), abs=tolerance), key
+    moved = [k for k in trained if not (trained[k].float() == fresh[k].float()).all()]
+    assert moved, "three steps of training left every weight at its random start"
+    shutil.rmtree(shipped)  # the second stage resumes without its source
+    logs = train(config(toy_root, tmp_path / "from_shipped", init_from=str(shipped), steps=2,
+                        lr=1e-12), resume=True)  # fmt: skip
+    assert [log.step for log in logs] == [2]
+
+
+def test_a_start_from_another_run_is_checked_before_any_data(toy_root, tmp_path, monkeypatch):
+    import ncf.training.loop as loop
+
+    train(config(toy_root, tmp_path / "ncf", steps=1))
+    train(config(toy_root, tmp_path / "head", steps=1, near_weight=0.1))
+    cases = (
+        ("ncf", dict(method="bl-full"), "method"),  # another method's weights
+        ("ncf", dict(preset="small"), "train.preset"),  # another network
+        ("head", dict(), "model.loss.near_weight"),  # the source has a head, this run none
+        ("ncf", dict(near_weight=0.1), "model.loss.near_weight"),  # and the other way round
+    )
+    with monkeypatch.context() as patch:
+        patch.setattr(loop, "method_of", lambda *a: pytest.fail("prepared data before the check"))
+        for source, change, field in cases:
+            with pytest.raises(DataError) as error:
+                train(config(toy_root, tmp_path / "new", init_from=str(tmp_path / source),
+                             steps=1, **change))  # fmt: skip
+            assert error.value.field == field, str(error.value)
+            assert error.value.path == tmp_path / source / "config.json"
+        with pytest.raises(DataError, match="own folder"):
+            train(config(toy_root, tmp_path / "ncf", init_from=str(tmp_path / "ncf"), steps=2))
+        with pytest.raises(DataError, match=r"nowhere/config\.json"):
+            train(config(toy_root, tmp_path / "new", init_from=str(tmp_path / "nowhere")))
+    assert not (tmp_path / "new").exists()  # refused before anything is written
