@@ -8,7 +8,8 @@ training example instead of the recipe's 1,024 (more supervision per image for t
 image network's cost); ``--batch N``: N training examples per step instead of the recipe's 16,
 with the schedule unchanged in views (its steps, warm-up and validation, checkpoint and log
 intervals scaled by 16 / N); ``--seed``: another training seed, the same recipe, for the spread
-between two runs of it), into
+between two runs of it; ``--init-from RUN``: start from another run's weights, e.g. another
+object's shipped NCF, a transfer lever), into
 outputs/levers/RUN_near (or ``--out``: another setting's run beside it). The learning curve
 (val.csv: coordinate and SDF errors and pose recall on 48 held-out instances, against steps,
 views and seconds) sits beside the shipped run's, ncf/weights/RUN/val.csv; ``run_draws.sh``
@@ -41,6 +42,8 @@ correspondences against the GT. The head was measured with it before it joined t
         --per-view 2048 --steps 10000 --out outputs/levers/box_ncf_near-pv2048  # the same points
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --batch 32 --out outputs/levers/box_ncf_near-batch32   # 10,000 steps: the same views
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --init-from ncf/weights/pebble_ncf --out outputs/levers/box_ncf_near-from-pebble
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -88,6 +91,9 @@ def main() -> None:
     parser.add_argument("--precision", choices=get_args(Precision), default=None,
                         help="default: the recipe's, auto (bf16 where the CPU computes it); "
                              "fp32 to compare with a run trained so")
+    parser.add_argument("--init-from", default=None,
+                        help="a run folder whose weights start the run (ncf train --init-from), "
+                             "e.g. another object's shipped NCF: a transfer lever")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/levers/RUN_near")
     args = parser.parse_args()
     configs = training_configs(DATA, RUNS)
@@ -102,7 +108,8 @@ def main() -> None:
                               steps=args.steps or cfg.steps, preset=args.preset or cfg.preset,
                               precision=args.precision or cfg.precision,
                               lr=args.lr or cfg.lr,
-                              seed=cfg.seed if args.seed is None else args.seed)  # fmt: skip
+                              seed=cfg.seed if args.seed is None else args.seed,
+                              init_from=args.init_from)  # fmt: skip
     if args.per_view is not None and args.per_view < 1:
         parser.error(f"--per-view must be at least 1, got {args.per_view}")
     samples = {name: value for name, value in (("along_rays", args.along_rays),
