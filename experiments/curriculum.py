@@ -10,7 +10,7 @@ occluded views?
 
     experiments/demo_data.sh                                         # the training data (once)
     OMP_NUM_THREADS=2 .venv/bin/python experiments/curriculum.py box_ncf
-    experiments/run_draws.sh outputs/levers/box_ncf_curriculum/full 2   # the four test draws
+    NAME=box_ncf_curriculum experiments/run_draws.sh outputs/levers/box_ncf_curriculum/full 2
 
 → outputs/levers/RUN_curriculum (or ``--out``): ``easy/`` and ``full/``, two run folders, and
 ``curve.csv``, both stages' validation (val_zoom, the recipe's: coordinate and SDF errors and

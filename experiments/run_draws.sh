@@ -9,14 +9,15 @@
 #   experiments/run_draws.sh ncf/weights/box_ncf 2 "--ray-band 2"   # an inference setting
 # SETTING: a quoted string of `ncf estimate` options (as experiments/inference_sweep.sh takes).
 # Each estimate's CSV is kept under outputs/draws/<run name>[_<setting>]/, so a rerun only
-# rescores. → outputs/draws/<run name>[_<setting>]_obj<id>.md
+# rescores; the run name is the folder's (NAME=... names a run whose folder's name is not
+# its own, e.g. a curriculum's stage `full`). → outputs/draws/<run name>[_<setting>]_obj<id>.md
 set -euo pipefail
 # shellcheck source=experiments/draw_common.sh
 source "$(dirname "$0")/draw_common.sh"
 run=$1
 obj=$2
 setting=${3:-}
-name=$(basename "$run")
+name=${NAME:-$(basename "$run")}
 [ "$(dirname "$run")" = ncf/weights ] && name=shipped_$name
 [ -n "$setting" ] && name=${name}_$(setting_slug "$setting")
 out=outputs/draws/$name
