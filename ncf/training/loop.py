@@ -147,7 +147,8 @@ def initial_weights(cfg: TrainConfig, resume: bool) -> dict[str, torch.Tensor] |
     """The weights of run ``cfg.init_from`` that start a new run (None without one, or when
     the run resumes from its own checkpoint, which needs the source no more: a run folder
     copied to another machine resumes without it). Checked before any data is prepared: the
-    source must be a run of the same method (its network is checked when it is loaded)."""
+    source must be a run of the same method, preset and near-surface head or none (its tensors'
+    shapes are checked when they are loaded)."""
     if cfg.init_from is None or (resume and (checkpoint_step(cfg.out) or 0) > 0):
         return None
     source = Path(cfg.init_from)
