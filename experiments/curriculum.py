@@ -28,7 +28,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ncf.app.demo import training_configs
+from ncf.app.demo import recipe_ncf_run
 from ncf.config import TrainConfig
 from ncf.errors import DataError
 from ncf.runs import append_csv, read_csv
@@ -90,11 +90,10 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None,
                         help="default: outputs/levers/RUN_curriculum")
     args = parser.parse_args()
-    configs = training_configs(DATA, RUNS)
-    if args.run not in configs or configs[args.run].method != "ncf":
-        names = ", ".join(n for n, c in configs.items() if c.method == "ncf")
-        parser.error(f"not an NCF run of the recipe: {args.run} (one of {names})")
-    recipe = configs[args.run]
+    try:
+        recipe = recipe_ncf_run(DATA, RUNS, args.run)
+    except ValueError as error:
+        parser.error(str(error))
     if not 0 < args.easy_steps < recipe.steps:
         parser.error(f"--easy-steps must lie between 0 and the recipe's {recipe.steps}")
     out = args.out or RUNS / f"{args.run}_curriculum"

@@ -55,7 +55,7 @@ import dataclasses
 from pathlib import Path
 from typing import get_args
 
-from ncf.app.demo import training_configs
+from ncf.app.demo import recipe_ncf_run
 from ncf.config import PRESETS, Precision, TrainConfig
 from ncf.errors import DataError
 from ncf.training.loop import train
@@ -96,11 +96,10 @@ def main() -> None:
                              "e.g. another object's shipped NCF: a transfer lever")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/levers/RUN_near")
     args = parser.parse_args()
-    configs = training_configs(DATA, RUNS)
-    if args.run not in configs or configs[args.run].method != "ncf":
-        names = ", ".join(n for n, c in configs.items() if c.method == "ncf")
-        parser.error(f"not an NCF run of the recipe: {args.run} (one of {names})")
-    cfg = configs[args.run]
+    try:
+        cfg = recipe_ncf_run(DATA, RUNS, args.run)
+    except ValueError as error:
+        parser.error(str(error))
     out = args.out or RUNS / f"{args.run}_near"
     if args.batch is not None:
         cfg = same_views(cfg, args.batch, parser)

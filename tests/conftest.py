@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
 import shutil
+import types
 from pathlib import Path
 
 import pytest
@@ -20,6 +22,16 @@ LMO = SHARED / "lmo"
 BOP_EVAL_CHECK = SHARED / "bop_eval_check"
 
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+
+
+def experiment_script(name: str) -> types.ModuleType:
+    """``experiments/NAME.py`` as a module (the scripts are not a package), its ``main`` not
+    run."""
+    spec = importlib.util.spec_from_file_location(name, EXPERIMENTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @pytest.fixture(params=DEVICES)

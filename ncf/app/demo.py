@@ -158,6 +158,16 @@ def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
     return configs
 
 
+def recipe_ncf_run(data: Path, runs: Path, name: str) -> TrainConfig:
+    """The config of the recipe's NCF run ``name`` (e.g. ``box_ncf``), the start of a lever's
+    run; ValueError naming the recipe's NCF runs for any other name."""
+    configs = training_configs(data, runs)
+    if name not in configs or configs[name].method != "ncf":
+        names = ", ".join(n for n, c in configs.items() if c.method == "ncf")
+        raise ValueError(f"not an NCF run of the recipe: {name} (one of {names})")
+    return configs[name]
+
+
 def train_models(
     data: Path,
     runs: Path,

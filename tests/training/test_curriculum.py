@@ -1,20 +1,17 @@
 """The curriculum lever of ``experiments/curriculum.py``: two stages that together keep the
 recipe's budget, the second starting from the first's weights, and one curve across both."""
 
-import importlib.util
 from pathlib import Path
+
+import pytest
 
 from ncf.app.demo import POSE_TRAINING
 from ncf.runs import append_csv, read_csv
-
-SCRIPT = Path(__file__).resolve().parents[2] / "experiments" / "curriculum.py"
+from tests.conftest import experiment_script
 
 
 def curriculum():
-    spec = importlib.util.spec_from_file_location("curriculum", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return experiment_script("curriculum")
 
 
 def test_the_stages_keep_the_recipes_budget_and_chain_their_weights(tmp_path):
@@ -42,3 +39,12 @@ def test_the_curve_counts_the_second_stage_on_from_the_first(tmp_path):
     assert [(r["stage"], r["step"], r["views"], r["seconds"], r["coord"]) for r in rows] == [
         (1, 1250, 20000, 300.0, 20.0), (1, 2500, 40000, 610.0, 18.0),
         (2, 3750, 60000, 940.0, 15.0)]  # fmt: skip
+
+
+def test_a_lever_starts_from_the_recipes_ncf_runs_only(tmp_path):
+    from ncf.app.demo import recipe_ncf_run
+
+    assert recipe_ncf_run(tmp_path, tmp_path, "box_ncf").obj_ids == (2,)
+    for name in ("box_bl-full", "detector", "plate_ncf"):
+        with pytest.raises(ValueError, match=rf"{name} \(one of pebble_ncf, box_ncf"):
+            recipe_ncf_run(tmp_path, tmp_path, name)

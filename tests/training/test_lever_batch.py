@@ -2,21 +2,15 @@
 recipe's schedule, validations and budget at the same views seen."""
 
 import argparse
-import importlib.util
-from pathlib import Path
 
 import pytest
 
 from ncf.app.demo import POSE_TRAINING
-
-SCRIPT = Path(__file__).resolve().parents[2] / "experiments" / "near_head.py"
+from tests.conftest import experiment_script
 
 
 def near_head():
-    spec = importlib.util.spec_from_file_location("near_head", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return experiment_script("near_head")
 
 
 @pytest.mark.parametrize("batch", [8, 32])
