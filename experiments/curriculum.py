@@ -24,35 +24,33 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import subprocess
-import sys
 from pathlib import Path
 
-from ncf.app.demo import recipe_ncf_run
+from ncf.app.demo import DemoRecipe, recipe_ncf_run
 from ncf.config import TrainConfig
 from ncf.errors import DataError
 from ncf.runs import append_csv, read_csv
+from ncf.synth.writer import SynthJob, synthesize
 from ncf.training.loop import train
 
 DATA = Path("outputs/demo_training/data")
 RUNS = Path("outputs/levers")
 CLEAN_SEED = 31
-DEMO_VIEWS = ["--width", "320", "--height", "240", "--depth-range", "300,700",
-              "--azimuth-range", "0,6.283185307179586", "--elevation-range", "0.2,1.3"]
-"""The demo data's cameras and viewing directions (experiments/demo_data.sh)."""
-CLEAN = ["--targets-per-image", "1,1", "--distractors-per-image", "0,0", "--occluded-share", "0",
-         "--partial-view-share", "0", "--ground-plane-share", "0"]  # fmt: skip
+CLEAN = dict(targets_per_image=(1, 1), distractors_per_image=(0, 0), occluded_share=0.0,
+             partial_view_share=0.0, ground_plane_share=0.0)  # fmt: skip
 """One target per image, nothing else in the scene but the background photo."""
 
 
 def render_clean(obj_id: int, images: int, workers: int) -> str:
-    """Renders (or resumes) the clean split of ``obj_id``; returns its name."""
+    """Renders (or resumes) the clean split of ``obj_id`` with the demo data's cameras and
+    viewing directions (``DemoRecipe.synth_config``); returns its name."""
     split = f"train_clean_{obj_id}"
-    command = [sys.executable, "-m", "ncf", "synth", "--objects", "builtin", "--out", str(DATA),
-               "--split", split, "--num-images", str(images), "--seed", str(CLEAN_SEED),
-               "--obj-ids", str(obj_id), "--workers", str(workers), *DEMO_VIEWS,
-               *CLEAN]  # fmt: skip
-    subprocess.run(command, check=True)
+    config = dataclasses.replace(DemoRecipe().synth_config(), **CLEAN)
+    job = SynthJob(out=DATA, split=split, num_images=images, config=config,
+                   obj_ids=(obj_id,), seed=CLEAN_SEED)  # fmt: skip
+    synthesize(job, None, workers=workers,
+               progress=lambda done: print(f"\r{split}: {done}/{images}", end="", flush=True))
+    print()
     return split
 
 
