@@ -30,6 +30,8 @@ SCORE_COLUMNS = (
 GALLERY_VISIBILITY = (1.0, 0.75, 0.5, 0.3)
 ORACLE = "NCF, GT boxes"
 """The report's row of NCF looking through the GT boxes (an oracle)."""
+RATIO_OF = ("NCF", "BL-full")
+"""The per-object table's ratio column: NCF's AR over BL-full's (the paper's comparison)."""
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
@@ -64,21 +66,35 @@ def method_table(evaluations: dict) -> str:
     return f"<table><tr><th>Method</th>{head}</tr>{''.join(rows)}</table>"
 
 
+def ratio(numerator: float | None, denominator: float | None) -> str:
+    """Two ARs' ratio as text, "1.46×" for 0.625 / 0.428; "–" where either is missing, or the
+    denominator 0 or not finite."""
+    if numerator is None or not denominator or not np.isfinite([numerator, denominator]).all():
+        return "–"
+    return f"{numerator / denominator:.2f}×"
+
+
 def object_table(evaluations: dict, names: dict[int, str], per_object: dict | None = None
                  ) -> str:  # fmt: skip
     """HTML table: one row per object, a column per method, and a last row of the methods' ARs
     (from ``evaluations``); the object rows come from ``per_object`` (method → evaluation,
-    default ``evaluations``), which may cover more objects ("–": no model)."""
+    default ``evaluations``), which may cover more objects ("–": no model). With NCF and BL-full
+    both in the table, a last column gives their ratio (the paper's comparison)."""
     rows = analysis.ar_table(per_object or evaluations)
     rows[-1] = analysis.ar_table(evaluations)[-1]
     methods = list(evaluations)
+    compared = [m for m in RATIO_OF if m in methods]
     head = "".join(f"<th>{html.escape(m)}</th>" for m in methods)
+    if len(compared) == 2:
+        head += f"<th>{html.escape(' ÷ '.join(compared))}</th>"
     body = []
     for row in rows:
         label = row["obj_id"]
         if label.isdigit():
             label = f"{label} ({names.get(int(label), '?')})"
         cells = "".join(f"<td>{_fmt(row[m])}</td>" for m in methods)
+        if len(compared) == 2:
+            cells += f"<td>{ratio(row[compared[0]], row[compared[1]])}</td>"
         body.append(f"<tr><td>{html.escape(label)}</td>{cells}</tr>")
     return f"<table><tr><th>Object</th>{head}</tr>{''.join(body)}</table>"
 

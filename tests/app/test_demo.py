@@ -86,7 +86,7 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     page = result.report.read_text()
     assert "Per visible fraction" in page and "NCF, GT boxes" in page
     row = page[page.index("<td>2 (box)</td>"):].split("</tr>")[0]
-    assert row.count("<td>–</td>") == 2, row  # BL-full, BL-visib: no model of the box
+    assert row.count("<td>–</td>") == 3, row  # BL-full, BL-visib, their ratio: no model of the box
 
 
 def test_the_recipe_gives_the_ruler_points_along_its_rays_and_a_larger_zoom(tmp_path):
