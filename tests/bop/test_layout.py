@@ -126,7 +126,9 @@ def test_toy_dataset_is_complete(toy_root):
             mask, visib = scene.load_mask(im_id, gt_id), scene.load_mask(im_id, gt_id, visible=True)
             assert (visib <= mask).all() and visib.sum() == info.px_count_visib
     assert len(ds.models_info()[2].symmetries_continuous) == 1
-    assert ds.targets() is not None
+    # the toolkit's targets: each object of each image once (both visible above 0.1 here)
+    targets = [(t.scene_id, t.im_id, t.obj_id, t.inst_count) for t in ds.targets()]
+    assert targets == [(1, im_id, obj_id, 1) for im_id in scene.im_ids for obj_id in (1, 2)]
 
 
 # --------------------------------------------------------------------------- bad input
