@@ -35,11 +35,14 @@ def test_written_files_get_the_mode_of_a_plain_open(tmp_path):
     import stat
 
     import numpy as np
+    from safetensors.numpy import save_file
 
     old = os.umask(0o022)
     try:
         write_text(tmp_path / "a.json", "{}")
         write_rgb(tmp_path / "sub" / "b.png", np.zeros((2, 2, 3), np.uint8))
+        with atomic_path(tmp_path / "w.safetensors") as tmp:  # a writer that makes its file 0600
+            save_file({"w": np.zeros(2, np.float32)}, str(tmp))
         os.umask(0o077)
         write_text(tmp_path / "private.json", "{}")
     finally:
@@ -47,5 +50,6 @@ def test_written_files_get_the_mode_of_a_plain_open(tmp_path):
     mode = lambda p: stat.S_IMODE(p.stat().st_mode)  # noqa: E731
     assert mode(tmp_path / "a.json") == 0o644
     assert mode(tmp_path / "sub" / "b.png") == 0o644
+    assert mode(tmp_path / "w.safetensors") == 0o644
     assert mode(tmp_path / "sub") == 0o755
     assert mode(tmp_path / "private.json") == 0o600
