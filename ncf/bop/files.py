@@ -24,18 +24,16 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     The temporary name keeps the target's suffix, so writers that pick a format from the file
     extension (images) work unchanged. The file gets the mode a plain ``open`` would give it
     (0666 less the umask, e.g. 0644): mkstemp's private 0600 would make datasets and results
-    unreadable to collaborators and servers. The mode is set again after the block, since some
-    writers replace the file with one of their own (safetensors' ``save_file`` makes it 0600).
+    unreadable to collaborators and servers. The mode is set after the block, since some writers
+    replace the file with one of their own (safetensors' ``save_file`` makes it 0600).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    mode = 0o666 & ~_umask()
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.fchmod(fd, mode)
     os.close(fd)
     try:
         yield Path(tmp)
-        os.chmod(tmp, mode)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
