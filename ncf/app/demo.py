@@ -49,6 +49,9 @@ class ObjectTraining:
     ncf_ray_band: float = 0.0
     """The NCF run's test-time ray band B (0: none), chosen on a tuning draw and stored with
     the run once it is trained (:meth:`ncf.runs.Run.with_test_defaults`)."""
+    ncf_seed: int | None = None
+    """The NCF run's training seed in place of ``pose.seed`` (the baselines keep it): the seed
+    of the run that was measured and shipped, where that is not the recipe's."""
 
 
 THIN_OBJECT = ObjectTraining(preset="zoom-96", zoom_samples=ZoomSampleConfig(along_rays=4_000))
@@ -150,9 +153,11 @@ def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
         for method in METHODS:
             name = run_name(method, obj_id)
             near = recipe.ncf_near_weight if method == "ncf" else 0.0
+            seed = changes.ncf_seed if method == "ncf" and changes.ncf_seed is not None \
+                else pose.seed
             configs[name] = dataclasses.replace(pose, method=method, obj_ids=(obj_id,),
-                                                near_weight=near, out=str(runs / name),
-                                                **common)  # fmt: skip
+                                                near_weight=near, seed=seed,
+                                                out=str(runs / name), **common)  # fmt: skip
     configs["detector"] = dataclasses.replace(recipe.detector, out=str(runs / "detector"),
                                               **common)  # fmt: skip
     return configs

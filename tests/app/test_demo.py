@@ -117,6 +117,19 @@ def test_the_recipe_gives_only_the_ncf_runs_a_near_surface_head(tmp_path):
     assert paper["box_ncf"].near_weight == 0.0
 
 
+def test_an_objects_ncf_seed_changes_its_ncf_runs_seed_only(tmp_path):
+    from ncf.app.demo import THIN_OBJECT, DemoRecipe, training_configs
+
+    default = training_configs(tmp_path / "data", tmp_path / "runs")
+    assert {cfg.seed for cfg in default.values()} == {0}
+    seeded = dataclasses.replace(THIN_OBJECT, ncf_seed=1)
+    recipe = DemoRecipe(pose_objects_training=((4, seeded),))
+    configs = training_configs(tmp_path / "data", tmp_path / "runs", recipe)
+    assert configs["ruler_ncf"].seed == 1
+    assert dataclasses.replace(configs["ruler_ncf"], seed=0) == default["ruler_ncf"]
+    assert {name for name in configs if configs[name] != default[name]} == {"ruler_ncf"}
+
+
 def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
     from types import SimpleNamespace
 
