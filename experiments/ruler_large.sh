@@ -9,8 +9,8 @@
 #   2. BL-full, the same network           → outputs/final/ruler_bl-full-large
 #   3. BL-visib, the same network          → outputs/final/ruler_bl-visib-large
 # A finished run returns at once and a drawn estimate is only scored again, so each rerun skips
-# to the first unfinished stage. ~12 h on two AVX2 cores (NCF 0.85 s per step; BL-full and
-# BL-visib ~1 s each, estimated), ~3 min per draw table.
+# to the first unfinished stage. ~12 h on two AVX2 cores (per step with validations, alone:
+# NCF 0.6–0.85 s, BL-full 0.79 s; BL-visib not measured), ~3 min per draw table.
 # → outputs/draws/{ruler_ncf_near-large-seed1,ruler_bl-full-large,...}_obj4.md and, last, the
 #   ratio of NCF's mean AR from the image alone (with the band) to BL-full's, and the bar's 1.3.
 set -euo pipefail
