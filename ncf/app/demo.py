@@ -150,11 +150,11 @@ def training_configs(data: Path, runs: Path, recipe: DemoRecipe = DemoRecipe()
             preset=changes.preset or recipe.pose.preset,
             zoom_samples=changes.zoom_samples or recipe.pose.zoom_samples,
         )
+        ncf_seed = pose.seed if changes.ncf_seed is None else changes.ncf_seed
         for method in METHODS:
             name = run_name(method, obj_id)
             near = recipe.ncf_near_weight if method == "ncf" else 0.0
-            seed = changes.ncf_seed if method == "ncf" and changes.ncf_seed is not None \
-                else pose.seed
+            seed = ncf_seed if method == "ncf" else pose.seed
             configs[name] = dataclasses.replace(pose, method=method, obj_ids=(obj_id,),
                                                 near_weight=near, seed=seed,
                                                 out=str(runs / name), **common)  # fmt: skip
