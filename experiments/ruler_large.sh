@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The ruler at the `zoom-96-large` network, the candidate to ship (docs/training.md §4, "A second
+# The ruler at the `zoom-96-large` network, its shipped recipe (docs/training.md §4, "A second
 # training seed of the ruler's large network", and §5): its three runs one after the other, each
 # resumable and each followed by its four test draws (`experiments/run_draws.sh`), then NCF's
 # ratio to BL-full at the one network.
@@ -10,9 +10,12 @@
 #   3. BL-visib, the same network          → outputs/final/ruler_bl-visib-large
 # A finished run returns at once and a drawn estimate is only scored again, so each rerun skips
 # to the first unfinished stage. ~12 h on two AVX2 cores (per step with validations, alone:
-# NCF 0.6–0.85 s, BL-full 0.79 s; BL-visib not measured), ~3 min per draw table.
+# NCF 0.6–0.85 s, BL-full 0.79–0.93 s, BL-visib 0.7–1.06 s), ~3 min per draw table.
 # → outputs/draws/{ruler_ncf_near-large-seed1,ruler_bl-full-large,...}_obj4.md and, last, the
 #   ratio of NCF's mean AR from the image alone (with the band) to BL-full's, and the bar's 1.3.
+# These are the ruler's shipped runs: copied to outputs/final/ruler_{ncf,bl-full,bl-visib}, then
+# experiments/train_demo_weights.py copies them into ncf/weights (docs/training.md §4, "BL-visib
+# with the same network, and the ruler shipped at it").
 set -euo pipefail
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
 network=(--preset zoom-96-large)

@@ -38,3 +38,14 @@ def test_every_shipped_run_was_trained_with_the_recipe(tmp_path):
     for run in runs:
         asked = dataclasses.asdict(recipe[run.path.name])
         assert first_training_change(run.train, asked) is None, run.path.name
+
+
+def test_every_shipped_ncf_run_carries_its_objects_ray_band():
+    """The test-time ray band of an object's recipe (the ruler's B = 2) is stored with its NCF
+    run, so that ``ncf estimate`` and ``ncf demo`` use it without being told."""
+    from ncf.app.demo import DemoRecipe
+
+    recipe = DemoRecipe()
+    for run in find_runs(WEIGHTS)["ncf"]:
+        band = recipe.object_training(run.obj_ids[0]).ncf_ray_band
+        assert run.model.zoom.ray_band == band, run.path.name

@@ -54,10 +54,16 @@ class ObjectTraining:
     of the run that was measured and shipped, where that is not the recipe's."""
 
 
-THIN_OBJECT = ObjectTraining(preset="zoom-96", zoom_samples=ZoomSampleConfig(along_rays=4_000))
+THIN_OBJECT = ObjectTraining(
+    preset="zoom-96-large", zoom_samples=ZoomSampleConfig(along_rays=4_000), ncf_ray_band=2,
+    ncf_seed=1,
+)
 """The ruler's runs: query points also on the camera rays through its surface (without them its
-field marked up to ±100 mm of empty ray as surface and its estimates lay a median 89 mm too far)
-and a 96 px zoom (its 28 mm width is ~9 px of a 64 px one); docs/training.md §4."""
+field marked up to ±100 mm of empty ray as surface and its estimates lay a median 89 mm too far),
+a 96 px zoom (its 28 mm width is ~9 px of a 64 px one) and the larger network (F 128 channels,
+f_NCF's first layer 256 wide: NCF gained more from it than BL-full); NCF keeps, per viewing ray, the
+correspondences within 2 voxels of the ray's median depth (chosen on a tuning draw), and its
+shipped run is the second training seed measured (docs/training.md §4)."""
 DETECTOR_TRAINING = TrainConfig(
     dataset="", split="", obj_ids=OBJECTS, out="", preset="detector", method="detector",
     steps=8_000, batch_size=16, lr=1e-3, optimizer="adam", schedule="cosine", warmup_steps=300,

@@ -89,19 +89,21 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     assert row.count("<td>–</td>") == 3, row  # BL-full, BL-visib, their ratio: no model of the box
 
 
-def test_the_recipe_gives_the_ruler_points_along_its_rays_and_a_larger_zoom(tmp_path):
-    from ncf.app.demo import training_configs
+def test_the_recipe_gives_the_ruler_points_along_its_rays_and_a_larger_network(tmp_path):
+    from ncf.app.demo import DemoRecipe, training_configs
     from ncf.config import ZoomSampleConfig
 
     configs = training_configs(tmp_path / "data", tmp_path / "runs")
     for name in ("ruler_ncf", "ruler_bl-full", "ruler_bl-visib"):  # one recipe per object
         assert configs[name].zoom_samples.along_rays == 4_000
-        assert configs[name].preset == "zoom-96"
+        assert configs[name].preset == "zoom-96-large"
         assert configs[name].method == name.removeprefix("ruler_")
     for name in ("pebble_ncf", "box_ncf", "can_ncf", "pebble_bl-full"):
         assert configs[name].zoom_samples == ZoomSampleConfig()  # along_rays 0
         assert configs[name].preset == "zoom"
     assert configs["ruler_ncf"].out == str(tmp_path / "runs" / "ruler_ncf")
+    assert DemoRecipe().object_training(4).ncf_ray_band == 2  # NCF's only, at test time
+    assert DemoRecipe().object_training(1).ncf_ray_band == 0
 
 
 def test_the_recipe_gives_only_the_ncf_runs_a_near_surface_head(tmp_path):
@@ -120,11 +122,12 @@ def test_the_recipe_gives_only_the_ncf_runs_a_near_surface_head(tmp_path):
 def test_an_objects_ncf_seed_changes_its_ncf_runs_seed_only(tmp_path):
     from ncf.app.demo import THIN_OBJECT, DemoRecipe, training_configs
 
-    default = training_configs(tmp_path / "data", tmp_path / "runs")
+    unseeded = dataclasses.replace(THIN_OBJECT, ncf_seed=None)
+    recipe = DemoRecipe(pose_objects_training=((4, unseeded),))
+    default = training_configs(tmp_path / "data", tmp_path / "runs", recipe)
     assert {cfg.seed for cfg in default.values()} == {0}
-    seeded = dataclasses.replace(THIN_OBJECT, ncf_seed=1)
-    recipe = DemoRecipe(pose_objects_training=((4, seeded),))
-    configs = training_configs(tmp_path / "data", tmp_path / "runs", recipe)
+    configs = training_configs(tmp_path / "data", tmp_path / "runs")  # the ruler's NCF: seed 1
+    assert THIN_OBJECT.ncf_seed == 1
     assert configs["ruler_ncf"].seed == 1
     assert dataclasses.replace(configs["ruler_ncf"], seed=0) == default["ruler_ncf"]
     assert {name for name in configs if configs[name] != default[name]} == {"ruler_ncf"}
