@@ -3,7 +3,9 @@ trains it) with another λ_n for its near-surface head (``--near-weight``; the r
 0 is the paper's field without the head; ``--delta``: the head's own δ; ``--along-rays N``:
 N query-point candidates on the camera rays through the surface, the ruler's recipe, on
 another object; ``--preset``: another network, e.g. ``zoom-large``, a capacity lever; ``--lr``:
-another peak learning rate of the cosine schedule; ``--per-view N``: N query points per
+another peak learning rate of the cosine schedule; ``--optimizer``: AdamW (PyTorch's decoupled
+weight decay of 0.01) in place of the recipe's Adam; ``--warmup N``: N steps of linear warm-up
+in place of the recipe's 500; ``--per-view N``: N query points per
 training example instead of the recipe's 1,024 (more supervision per image for the same
 image network's cost); ``--batch N``: N training examples per step instead of the recipe's 16,
 with the schedule unchanged in views (its steps, warm-up and validation, checkpoint and log
@@ -44,6 +46,10 @@ correspondences against the GT. The head was measured with it before it joined t
         --batch 32 --out outputs/levers/box_ncf_near-batch32   # 10,000 steps: the same views
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --init-from ncf/weights/pebble_ncf --out outputs/levers/box_ncf_near-from-pebble
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --optimizer adamw --out outputs/levers/box_ncf_near-adamw  # beside the bf16 control
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --warmup 2000 --out outputs/levers/box_ncf_near-warmup2000
 
 Resumable: rerun the same command (with a larger --steps to go on past the recipe's budget).
 """
@@ -56,7 +62,7 @@ from pathlib import Path
 from typing import get_args
 
 from ncf.app.demo import recipe_ncf_run
-from ncf.config import PRESETS, Precision, TrainConfig
+from ncf.config import PRESETS, OptimizerName, Precision, TrainConfig
 from ncf.errors import DataError
 from ncf.training.loop import train
 
@@ -65,6 +71,24 @@ RUNS = Path("outputs/levers")
 
 
 def main() -> None:
+    cfg, shipped, parser = lever_config()
+
+    def show(log) -> None:
+        print(f"\r{cfg.out}: {log.step}/{cfg.steps}", end="", flush=True)
+
+    try:
+        train(cfg, resume=True, progress=show)
+    except DataError as error:
+        parser.exit(2, f"error: {error}\n")
+    print(f"\n{cfg.out}: val.csv beside ncf/weights/{shipped}/val.csv")
+
+
+def lever_config(
+    argv: list[str] | None = None,
+) -> tuple[TrainConfig, str, argparse.ArgumentParser]:
+    """The lever's run config from the command line ``argv`` (default: ``sys.argv``): the
+    recipe's NCF run with the named settings changed; that run's name; the parser (for its
+    errors)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", help="an NCF run of the recipe, e.g. box_ncf")
     parser.add_argument("--weight", type=float, required=True, help="λ_n (the recipe's: 0.1)")
@@ -82,6 +106,10 @@ def main() -> None:
                         help="default: the recipe's (with --batch: the same views)")
     parser.add_argument("--lr", type=float, default=None,
                         help="the cosine schedule's peak learning rate (default: the recipe's)")
+    parser.add_argument("--optimizer", choices=get_args(OptimizerName), default=None,
+                        help="default: the recipe's, adam")
+    parser.add_argument("--warmup", type=int, default=None,
+                        help="steps of linear learning-rate warm-up (default: the recipe's, 500)")
     parser.add_argument("--seed", type=int, default=None,
                         help="the training seed (default: the recipe's, 0; validation is the same "
                              "for every seed)")
@@ -95,7 +123,7 @@ def main() -> None:
                         help="a run folder whose weights start the run (ncf train --init-from), "
                              "e.g. another object's shipped NCF: a transfer lever")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/levers/RUN_near")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     try:
         cfg = recipe_ncf_run(DATA, RUNS, args.run)
     except ValueError as error:
@@ -106,9 +134,12 @@ def main() -> None:
     cfg = dataclasses.replace(cfg, near_weight=args.weight, near_delta=args.delta, out=str(out),
                               steps=args.steps or cfg.steps, preset=args.preset or cfg.preset,
                               precision=args.precision or cfg.precision,
-                              lr=args.lr or cfg.lr,
+                              lr=args.lr or cfg.lr, optimizer=args.optimizer or cfg.optimizer,
+                              warmup_steps=cfg.warmup_steps if args.warmup is None else args.warmup,
                               seed=cfg.seed if args.seed is None else args.seed,
                               init_from=args.init_from)  # fmt: skip
+    if args.warmup is not None and not 0 <= args.warmup < cfg.steps:
+        parser.error(f"--warmup must be in 0…{cfg.steps - 1} steps, got {args.warmup}")
     if args.per_view is not None and args.per_view < 1:
         parser.error(f"--per-view must be at least 1, got {args.per_view}")
     samples = {name: value for name, value in (("along_rays", args.along_rays),
@@ -116,15 +147,7 @@ def main() -> None:
     if samples:
         zoom_samples = dataclasses.replace(cfg.zoom_samples, **samples)
         cfg = dataclasses.replace(cfg, zoom_samples=zoom_samples)
-
-    def show(log) -> None:
-        print(f"\r{cfg.out}: {log.step}/{cfg.steps}", end="", flush=True)
-
-    try:
-        train(cfg, resume=True, progress=show)
-    except DataError as error:
-        parser.exit(2, f"error: {error}\n")
-    print(f"\n{cfg.out}: val.csv beside ncf/weights/{args.run}/val.csv")
+    return cfg, args.run, parser
 
 
 def same_views(cfg: TrainConfig, batch: int, parser: argparse.ArgumentParser) -> TrainConfig:
