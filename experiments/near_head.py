@@ -47,6 +47,8 @@ correspondences against the GT. The head was measured with it before it joined t
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --init-from ncf/weights/pebble_ncf --out outputs/levers/box_ncf_near-from-pebble
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
+        --lr 3e-3 --out outputs/levers/box_ncf_near-lr3e-3
+    OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --optimizer adamw --out outputs/levers/box_ncf_near-adamw  # beside the bf16 control
     OMP_NUM_THREADS=2 .venv/bin/python experiments/near_head.py box_ncf --weight 0.1 \
         --warmup 2000 --out outputs/levers/box_ncf_near-warmup2000
