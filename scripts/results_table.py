@@ -115,7 +115,7 @@ def per_draw_table(records: dict) -> str:
 def block(kind: str) -> re.Pattern:
     """The marked block of one table kind (``""`` or ``"per-draw"``) in a Markdown file."""
     tag = "results-table" + (f" {kind}" if kind else "")
-    return re.compile(rf"(<!-- {tag} -->\n)(.*?)(\n<!-- /results-table -->)", re.S)
+    return re.compile(rf"(<!-- {tag} -->)\n(.*?)\n?(<!-- /results-table -->)", re.S)
 
 
 def marked(text: str, kind: str) -> str | None:
@@ -129,7 +129,7 @@ def update(path: Path, records: dict) -> bool:
     text = path.read_text(encoding="utf-8")
     new = text
     for kind, table in (("", summary_table(records)), ("per-draw", per_draw_table(records))):
-        new = block(kind).sub(lambda m, t=table: m.group(1) + t + m.group(3), new)
+        new = block(kind).sub(lambda m, t=table: f"{m.group(1)}\n{t}\n{m.group(3)}", new)
     if new != text:
         path.write_text(new, encoding="utf-8")
     return new != text
