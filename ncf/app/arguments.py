@@ -40,9 +40,9 @@ class OneLineErrors(TyperGroup):
                 result = 2
             else:
                 raise
-        except typer.Abort:
+        except typer.Abort as error:
             typer.echo("aborted", err=True)
-            result = 1
+            result = 130 if isinstance(error.__cause__, KeyboardInterrupt) else 1
         if not standalone_mode:
             return result
         sys.exit(result if isinstance(result, int) else 0)
@@ -69,6 +69,13 @@ def _flag_help(get_help_option):
         return option
 
     return patched
+
+
+def given(ctx: typer.Context, name: str) -> bool:
+    """Whether the option of parameter ``name`` was given on the command line (not a default
+    or an environment variable). By the source's name: typer carries its own click."""
+    source = ctx.get_parameter_source(name)
+    return source is not None and source.name == "COMMANDLINE"
 
 
 def fail(message: str) -> typer.Exit:

@@ -14,6 +14,7 @@ import typer
 from ncf.app import arguments as arg
 from ncf.app.options import build, check_number, config_options, with_options
 from ncf.app.progress import Progress
+from ncf.app.training import REQUIRED
 from ncf.config import Device, InferenceConfig, TrainConfig
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob
@@ -222,21 +223,59 @@ def defaults_command(
 
 @app.command("train")
 @arg.reports_bad_input
-@with_options(config_options(TrainConfig))
+@with_options(config_options(TrainConfig, not_required=REQUIRED))
 def train_command(
-    resume: Annotated[bool, typer.Option(help="Continue the run in --out.")] = False,
+    ctx: typer.Context,
+    resume: Annotated[bool, typer.Option(
+        help="Continue the run in --out from its last checkpoint (its stored settings, unless "
+             "--dataset is given; options given change what a resumed run may change).")
+    ] = False,
+    time_limit: Annotated[float | None, typer.Option(
+        help="Stop after this many minutes from the start of the command (data preparation "
+             "included): checkpoint, print the command that continues, exit 0.",
+        metavar="MINUTES")
+    ] = None,
+    from_snapshot: Annotated[Path | None, typer.Option(
+        help="Continue the run of an `ncf snapshot` file into a new --out (its data checked, or "
+             "rendered again where it is missing).", metavar="FILE")
+    ] = None,
+    models: Annotated[Path | None, typer.Option(
+        help="With --from-snapshot: the source models folder to render missing data from "
+             "(default: the one the data's synth_config.json names).", metavar="FOLDER")
+    ] = None,
     **options,
-) -> None:
+) -> None:  # fmt: skip
     """Train a method for one object (full image) or several (zoom presets); DDP under
-    torchrun."""
-    from ncf.training.loop import train
+    torchrun. SIGTERM or Ctrl-C stops after the current step with a checkpoint (exit 143 /
+    130); a second Ctrl-C aborts."""
+    from ncf.app.training import restore_snapshot, run_training, train_config
+    from ncf.training.stopping import StopRequest
 
-    cfg = build(TrainConfig, options)
-    with Progress("train", "step", None if cfg.epochs else cfg.steps) as bar:
-        logs = train(cfg, resume, bar.step, Progress.named("cache", "instance"))
-    last = logs[-1] if logs else None
-    typer.echo(f"step {last.step}: loss {last.loss:.4f} in {last.seconds:.0f} s; run in "
-               f"{cfg.out}" if last else f"nothing to do: {cfg.out} is at step {cfg.steps}")
+    if time_limit is not None:
+        check_number("time_limit", time_limit)
+    stop = StopRequest(None if time_limit is None else time_limit * 60.0)
+    given = {name for name in options if arg.given(ctx, name)}
+    if from_snapshot is not None:
+        if resume:
+            raise arg.fail("--from-snapshot starts a new run folder: give it without --resume")
+        cfg = restore_snapshot(from_snapshot, options, given, models, stop)
+        resume = True
+    else:
+        cfg = train_config(options, given, resume)
+    run_training(cfg, resume, stop)
+
+
+@app.command("snapshot")
+@arg.reports_bad_input
+def snapshot_command(
+    run: Annotated[Path, typer.Argument(help="Run folder of `ncf train`.", metavar="RUN")],
+    file: Annotated[Path, typer.Argument(help="Snapshot file to write.", metavar="FILE")],
+) -> None:
+    """Write one file that continues the run on another machine (weights, optimizer, random
+    state, config, logs and its data's recipe and digests): `ncf train --from-snapshot`."""
+    from ncf.app.training import snapshot
+
+    snapshot(run, file)
 
 
 @app.command("estimate")

@@ -37,7 +37,7 @@ MINIMUM: dict[str, float] = {
 POSITIVE = {"lr", "step_mm", "threshold_mm", "threshold_px", "epochs", "per_view", "ball_radius",
             "num_images", "scene_size", "width", "height", "supersample", "depth_scale",
             "size", "fill", "cells", "depth_extent", "focal", "zoom_cells",
-            "zoom_depth_extent", "near_delta"}  # fmt: skip
+            "zoom_depth_extent", "near_delta", "time_limit"}  # fmt: skip
 MAXIMUM: dict[str, float] = {
     "roll_deg": 180.0, "levels": 4, "jitter_scale": 0.9, "occluded_share": 1.0,
     "partial_view_share": 1.0, "ground_plane_share": 1.0, "photo_share": 1.0, "blur_share": 1.0,
@@ -85,9 +85,12 @@ NESTED = "__"
 
 
 def config_options(cls: type, skip: tuple[str, ...] = (), prefix: str = "",
-                   defaults: Any = None) -> list[inspect.Parameter]:  # fmt: skip
+                   defaults: Any = None, not_required: tuple[str, ...] = (),
+                   ) -> list[inspect.Parameter]:  # fmt: skip
     """Keyword parameters (typer options) for the fields of dataclass ``cls`` (nested config
-    dataclasses too, their options prefixed by the field's name)."""
+    dataclasses too, their options prefixed by the field's name). The fields in
+    ``not_required`` have no default but are optional options (None when not given): the
+    command finds them elsewhere, e.g. in a run it resumes."""
     hints = typing.get_type_hints(cls)
     docs = field_docs(cls)
     params = []
@@ -102,6 +105,8 @@ def config_options(cls: type, skip: tuple[str, ...] = (), prefix: str = "",
         name = prefix + f.name
         required = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
         default = ... if required else f.default
+        if required and f.name in not_required:
+            required, default, optional = False, None, True
         if defaults is not None:
             required, default = False, getattr(defaults, f.name)
         help_text = docs.get(f.name, "")

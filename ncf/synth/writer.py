@@ -164,7 +164,7 @@ def synthesize(
             raise DataError(models_dir or "builtin", "obj_ids", f"unknown ids {unknown}")
     if job.backgrounds is not None:
         photo_paths(job.backgrounds)  # fail early on a bad folder
-    _check_settings(out, job)
+    _check_settings(out, job, BUILTIN_MODELS if models_dir is None else str(models_dir))
     write_models_folders(out, meshes, infos)
     cfg = job.config
     bop.save_sensor_camera(
@@ -239,9 +239,18 @@ def _scene_complete(out: Path, job: SynthJob, scene_id: int, im_ids: list[int]) 
         return False
 
 
-def _check_settings(out: Path, job: SynthJob) -> None:
+BUILTIN_MODELS = "builtin"
+"""synth_config.json's ``models`` of a split rendered from the built-in objects."""
+
+
+def _check_settings(out: Path, job: SynthJob, models: str) -> None:
+    """Stores the split's settings and its models' source (``models``: the folder as given,
+    or :data:`BUILTIN_MODELS`) in synth_config.json, after checking that a split already
+    there was started with the same settings. The source is the first one recorded (the same
+    folder may be named otherwise from elsewhere); a split of an earlier version, which did not
+    record it, gets it now."""
     path = out / "synth_config.json"
-    settings = job.settings()
+    settings = {**job.settings(), "models": models}
     # Round trip through JSON so that tuples and lists compare equal.
     settings = json.loads(json.dumps(settings))
     if path.is_file():
@@ -250,7 +259,8 @@ def _check_settings(out: Path, job: SynthJob) -> None:
         except json.JSONDecodeError:
             stored = None
         before = (stored or {}).get(job.split, settings)
-        differ = _differences(before, settings)
+        differ = [key for key in _differences(before, settings) if key != "models"]
+        settings["models"] = before.get("models", models)
         if differ == ["num_images"] and settings["num_images"] > before["num_images"]:
             differ = []  # more images of the same settings: the split is extended
         if differ:

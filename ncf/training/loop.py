@@ -30,6 +30,7 @@ from ncf.methods.registry import method_of, resolve_device
 from ncf.models.losses import LossTerms
 from ncf.runs import (
     CONFIG,
+    STATE,
     WEIGHTS,
     Run,
     RunObject,
@@ -40,6 +41,8 @@ from ncf.runs import (
     read_csv,
     vertices_digest,
 )
+from ncf.runs.state import TrainingState
+from ncf.training.stopping import StopRequest, ignore_stop_signals
 from ncf.training.validation import validate
 
 
@@ -108,7 +111,7 @@ def _batches(dataset, method: Method, cfg: TrainConfig, start_step: int, rank: i
     sampler = _StepSampler(len(dataset), cfg, start_step, rank, world)
     loader = torch.utils.data.DataLoader(
         dataset, batch_sampler=sampler, collate_fn=method.collate, num_workers=cfg.workers,
-        persistent_workers=False,
+        persistent_workers=False, worker_init_fn=ignore_stop_signals if cfg.workers else None,
     )  # fmt: skip
     yield from enumerate(loader, start=start_step)
 
@@ -136,11 +139,18 @@ def run_objects(dataset: InstanceSet) -> dict[int, RunObject]:
     return out
 
 
-def _seconds_before(run: Run, step: int) -> float:
-    """Training seconds logged up to ``step`` by earlier calls (so that a resumed run's
-    seconds continue)."""
-    rows = [r for r in read_csv(run.path / "log.csv") if r["step"] <= step]
+def _seconds_before(run: Run, state: TrainingState) -> float:
+    """Training seconds up to the checkpoint ``state`` (so that a resumed run's seconds
+    continue): the state's own count, or for a state written before it kept one, the last
+    logged row's."""
+    if state.seconds > 0:
+        return state.seconds
+    rows = [r for r in read_csv(run.path / "log.csv") if r["step"] <= state.step]
     return rows[-1]["seconds"] if rows else 0.0
+
+
+class _StoppedWhilePreparing(Exception):
+    """Raised by the preparation's progress callback when a stop is asked before training."""
 
 
 def initial_weights(cfg: TrainConfig, resume: bool) -> dict[str, torch.Tensor] | None:
@@ -181,10 +191,31 @@ def train(
     resume: bool = False,
     progress: Callable[[StepLog], None] = lambda log: None,
     preparing: Callable[[str, int, int], None] = lambda what, done, total: None,
+    stop: StopRequest | None = None,
 ) -> list[StepLog]:
     """Trains (or resumes) the run ``cfg.out``; returns the logged steps of this call.
     ``preparing(what, done, total)`` follows the preparation of the data (e.g. the query
-    points cached per instance in zoom mode)."""
+    points cached per instance in zoom mode). With ``stop``, the run ends early after the step
+    at which it asks to (a time limit, a signal: :class:`StopRequest`), writes a checkpoint
+    there and records the step and the reason in ``stop``; asked during the preparation of the
+    data, it returns before training, its last checkpoint kept."""
+    stop = stop or StopRequest()
+    try:
+        return _train(cfg, resume, progress, preparing, stop)
+    except _StoppedWhilePreparing as stopped:
+        stop.stopped(str(stopped), checkpoint_step(cfg.out) or 0)
+        return []
+
+
+def _train(cfg: TrainConfig, resume: bool, progress: Callable[[StepLog], None],
+           preparing: Callable[[str, int, int], None],
+           stop: StopRequest) -> list[StepLog]:  # fmt: skip
+    def prepare(what: str, done: int, total: int) -> None:
+        preparing(what, done, total)
+        reason = stop.requested(checkpoint_step(cfg.out) or 0)
+        if reason is not None:
+            raise _StoppedWhilePreparing(reason)
+
     world = int(os.environ.get("WORLD_SIZE", "1"))
     rank = int(os.environ.get("RANK", "0"))
     device = resolve_device(cfg.device)
@@ -209,7 +240,7 @@ def train(
     method = method_of(cfg.method, model_cfg)
     check_objects(cfg, method.multi_object)
     dataset = method.dataset(cfg, cfg.split, model_cfg, cfg.augment, cfg.seed,
-                             lambda done, total: preparing(cfg.split, done, total))  # fmt: skip
+                             lambda done, total: prepare(cfg.split, done, total))  # fmt: skip
     if cfg.epochs is not None:
         steps = math.ceil(cfg.epochs * len(dataset) / (cfg.batch_size * world))
         cfg = dataclasses.replace(cfg, steps=max(steps, 1), epochs=None)
@@ -222,9 +253,11 @@ def train(
     infos = {o.obj_id: o.info for o in dataset.objects}
     files = {o.obj_id: o.model_path for o in dataset.objects}
     run = Run(Path(cfg.out), cfg.method, model_cfg, dataclasses.asdict(cfg), run_objects(dataset))
-    start = 0
+    start, seconds_before = 0, 0.0
     if resume and run.has_checkpoint():
-        start = run.load_checkpoint(model, optimizer)
+        state = run.load_state()
+        state.restore(model, optimizer, run.path / STATE)
+        start, seconds_before = state.step, _seconds_before(run, state)
     elif initial is not None:
         load_weights(model, initial, Path(cfg.init_from) / WEIGHTS,
                      against=f"this run's network (--preset {cfg.preset})")  # fmt: skip
@@ -238,10 +271,10 @@ def train(
     if cfg.val_split is not None:
         validation = method.dataset(
             cfg, cfg.val_split, model_cfg, False, VALIDATION_SEED,
-            lambda done, total: preparing(cfg.val_split, done, total),
+            lambda done, total: prepare(cfg.val_split, done, total),
         )  # fmt: skip
     logs: list[StepLog] = []
-    began = time.perf_counter() - _seconds_before(run, start)
+    began = time.perf_counter() - seconds_before
     for step, batch in _batches(dataset, method, cfg, start, rank, world):
         for group in optimizer.param_groups:
             group["lr"] = learning_rate(cfg, step)
@@ -260,8 +293,9 @@ def train(
         progress(log)
         if rank == 0 and (log.step % cfg.log_every == 0 or log.step == cfg.steps):
             run.append_csv("log.csv", dataclasses.asdict(log))
-        if rank == 0 and (log.step % cfg.checkpoint_every == 0 or log.step == cfg.steps):
-            run.save_checkpoint(model, optimizer, log.step)
+        saved = log.step % cfg.checkpoint_every == 0 or log.step == cfg.steps
+        if rank == 0 and saved:
+            run.save_checkpoint(TrainingState.capture(model, optimizer, log.step, log.seconds))
         if (
             validation is not None
             and rank == 0
@@ -273,6 +307,13 @@ def train(
             row = {"step": log.step, "views": log.step * cfg.batch_size * world,
                    "seconds": round(log.seconds, 1), **errors}  # fmt: skip
             run.append_csv("val.csv", row)
+        reason = stop.agreed(log.step, world, device) if log.step < cfg.steps else None
+        if reason is not None:
+            if rank == 0 and not saved:
+                state = TrainingState.capture(model, optimizer, log.step, log.seconds)
+                run.save_checkpoint(state)
+            stop.stopped(reason, log.step)
+            break
     if world > 1:
         dist.barrier()
     return logs

@@ -4,7 +4,8 @@
       config.json          method, model config, training config, and per object what
                            inference needs (coordinate normalisation, depth range, model hash)
       weights.safetensors  the model's weights (metadata: the step)
-      state.safetensors    the training state: model, optimizer and step in one atomic file
+      state.safetensors    the training state (:mod:`ncf.runs.state`): model, optimizer,
+                           random generators, step and seconds, in one atomic file
       log.csv, val.csv     training losses and validation errors
       objects/             a BOP models folder of the run's objects: obj_XXXXXX.ply (copies of
                            the training models) and models_info.json (diameter, symmetries)
@@ -38,6 +39,8 @@ from ncf.bop.ply import read_ply
 from ncf.config import ModelConfig, TrainConfig, model_config_from_dict
 from ncf.errors import DataError
 from ncf.geometry.mesh import Mesh
+from ncf.runs.state import TrainingState
+from ncf.runs.state import load_weights as load_weights  # the run folder's API too
 
 CONFIG, WEIGHTS, STATE = "config.json", "weights.safetensors", "state.safetensors"
 OBJECTS = "objects"
@@ -267,43 +270,22 @@ class Run:
             shutil.rmtree(own)
         return moved
 
-    def save_checkpoint(self, model: torch.nn.Module, optimizer, step: int) -> None:
-        """state.safetensors (step, model and optimizer tensors: all that resuming needs, in
-        one atomic file, so a kill between two writes cannot mix steps), then
-        weights.safetensors (the model alone, for inference), each atomically."""
-        weights = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-        tensors = {"step": torch.tensor(step), **{f"model.{k}": v for k, v in weights.items()}}
-        for index, state in optimizer.state_dict()["state"].items():
-            for name, value in state.items():
-                tensors[f"opt.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous()
+    def save_checkpoint(self, state: TrainingState) -> None:
+        """state.safetensors (:class:`TrainingState`: all that resuming needs, in one atomic
+        file, so a kill between two writes cannot mix steps), then weights.safetensors (the
+        model alone, for inference), each atomically."""
         with atomic_path(self.path / STATE) as tmp:
-            save_file(tensors, str(tmp))
+            save_file(state.tensors(), str(tmp))
         with atomic_path(self.path / WEIGHTS) as tmp:
-            save_file(weights, str(tmp), metadata={"step": str(step)})
+            save_file(state.model, str(tmp), metadata={"step": str(state.step)})
 
     def has_checkpoint(self) -> bool:
         return (self.path / STATE).is_file()
 
-    def load_checkpoint(self, model: torch.nn.Module, optimizer) -> int:
-        """Loads model and optimizer state from state.safetensors; returns the step."""
+    def load_state(self) -> TrainingState:
+        """The training state of state.safetensors."""
         path = self.path / STATE
-        tensors = _load_safetensors(path, "training state")
-        if "step" not in tensors:
-            raise DataError(path, "step", "missing: not a training state of `ncf train`")
-        weights = {k[len("model.") :]: v for k, v in tensors.items() if k.startswith("model.")}
-        load_weights(model, weights, path)
-        state_dict = optimizer.state_dict()
-        state: dict[int, dict] = {}
-        for key, value in tensors.items():
-            if key.startswith("opt."):
-                _, index, name = key.split(".", 2)
-                state.setdefault(int(index), {})[name] = value
-        state_dict["state"] = state
-        try:
-            optimizer.load_state_dict(state_dict)
-        except (ValueError, KeyError, RuntimeError) as error:
-            raise DataError(path, "opt", f"does not match the optimizer ({error})") from None
-        return int(tensors["step"])
+        return TrainingState.from_tensors(_load_safetensors(path, "training state"), path)
 
     def append_csv(self, name: str, row: dict[str, Any]) -> None:
         """Appends a row to RUN/NAME (log.csv, val.csv), the header first in a new file."""
@@ -315,10 +297,17 @@ class Run:
         path = self.path / name
         if not path.is_file():
             return
-        lines = path.read_text(encoding="utf-8").splitlines()
-        kept = lines[:1] + [line for line in lines[1:] if float(line.split(",")[0]) <= step]
-        if len(kept) < len(lines):
-            write_text(path, "\n".join(kept) + "\n")
+        text = path.read_text(encoding="utf-8")
+        kept = rows_up_to(text, step)
+        if kept != text:
+            write_text(path, kept)
+
+
+def rows_up_to(text: str, step: int) -> str:
+    """The text of a log.csv / val.csv without its rows past ``step`` (the header kept)."""
+    lines = text.splitlines()
+    kept = lines[:1] + [line for line in lines[1:] if float(line.split(",")[0]) <= step]
+    return "\n".join(kept) + "\n" if kept else ""
 
 
 TEST_DEFAULTS = frozenset({"ray_band", "cells", "depth_extent"})
@@ -440,19 +429,6 @@ def _fits_float16(value: torch.Tensor) -> bool:
 def is_run_folder(path: str | Path) -> bool:
     """Whether ``path`` holds a run's config and weights."""
     return (Path(path) / CONFIG).is_file() and (Path(path) / WEIGHTS).is_file()
-
-
-def load_weights(model: torch.nn.Module, weights: dict[str, torch.Tensor], path: Path,
-                 against: str = "the run's config") -> None:  # fmt: skip
-    """``model.load_state_dict(weights)``, a mismatch reported as one line naming ``path`` and
-    what the weights were meant to fit (``against``)."""
-    try:
-        model.load_state_dict(weights)
-    except RuntimeError as error:
-        first = next((line.strip() for line in str(error).splitlines()[1:] if line.strip()),
-                     str(error).splitlines()[0])  # fmt: skip
-        first = first if len(first) <= 200 else first[:199] + "…"  # a list of every key
-        raise DataError(path, None, f"does not match {against}: {first}") from None
 
 
 def append_csv(path: Path, row: dict[str, Any]) -> None:
