@@ -1,5 +1,6 @@
-# Sourced by lmo_real.sh and lmo_checkpoint.sh: the LM-O objects, the render distribution of
-# their splits and the scoring, defined once so that both scripts mean the same splits.
+# Sourced by lmo_real.sh, lmo_long.sh and lmo_checkpoint.sh: the LM-O objects, the render
+# distribution of their splits, the training recipe and the scoring, defined once so that the
+# scripts mean the same splits and the same runs.
 lmo=${LMO:-../shared/data/lmo}
 out=outputs/lmo_real
 data=$out/data
@@ -16,8 +17,26 @@ synth() {
         --num-images "$2" --seed "$3" --depth-range 346,1500 --azimuth-range 0,6.283185307179586 \
         --elevation-range 0,1.5707963267948966 --workers "${WORKERS:-2}"
 }
+# The training renders and the validation renders.
+synth_train() { synth train_synth 6000 30 && synth val_synth 100 31; }
 # The held-out renders of the training distribution (the synthetic side of the gap).
 synth_test() { synth test_synth 100 32; }
+common=(--dataset "$data" --split train_synth --obj-ids $ids --optimizer adam --lr 1e-3
+        --schedule cosine --precision auto --batch-size 16 --val-split val_synth --log-every 50
+        --resume)
+# train_pose METHOD OUT STEPS [OPTION...]: one zoom-mode pose run of the recipe (started, or
+# resumed where OUT holds it).
+train_pose() {
+    local method=$1 run=$2 steps=$3
+    shift 3
+    .venv/bin/ncf train "${common[@]}" --method "$method" --preset zoom --out "$run" \
+        --steps "$steps" --warmup-steps 500 --roll-deg 180 --jitter-scale 0.25 --val-every 1250 \
+        --val-examples 48 --val-poses 48 --checkpoint-every 625 "$@"
+}
+train_detector() {
+    .venv/bin/ncf train "${common[@]}" --method detector --preset detector --out "$out/detector" \
+        --steps "$1" --warmup-steps 300 --val-every 500 --val-examples 64 --checkpoint-every 250
+}
 # estimate_and_evaluate EVAL_DIR DATASET SPLIT RESULTS_CSV RUN_OPTIONS...: MSSD + MSPD (no
 # depth needed).
 estimate_and_evaluate() {

@@ -12,33 +12,19 @@ set -euo pipefail
 source "$(dirname "$0")/lmo_common.sh"
 steps=${1:-20000}
 detector_steps=${2:-6000}
-synth train_synth 6000 30
-synth val_synth 100 31
-common=(--dataset "$data" --split train_synth --obj-ids $ids --optimizer adam --lr 1e-3
-        --schedule cosine --precision auto --batch-size 16 --val-split val_synth --log-every 50
-        --resume)
-# train_pose METHOD: one zoom-mode pose run of the recipe.
-train_pose() {
-    .venv/bin/ncf train "${common[@]}" --method "$1" --preset zoom --out "$out/$1" \
-        --steps "$steps" --warmup-steps 500 --roll-deg 180 --jitter-scale 0.25 --val-every 1250 \
-        --val-examples 48 --val-poses 48 --checkpoint-every 625
-}
-train_detector() {
-    .venv/bin/ncf train "${common[@]}" --method detector --preset detector --out "$out/detector" \
-        --steps "$detector_steps" --warmup-steps 300 --val-every 500 --val-examples 64 \
-        --checkpoint-every 250
-}
+synth_train
 # NCF, then the detector, so that NCF from the image alone can be measured
 # (experiments/lmo_checkpoint.sh) while BL-full, the longest run, trains.
 if [ "${PARALLEL:-0}" = 1 ]; then
-    (train_pose ncf && train_detector) > "$out/ncf_lane.log" 2>&1 &
+    (train_pose ncf "$out/ncf" "$steps" && train_detector "$detector_steps") \
+        > "$out/ncf_lane.log" 2>&1 &
     ncf_lane=$!
-    train_pose bl-full
+    train_pose bl-full "$out/bl-full" "$steps"
     wait "$ncf_lane"
 else
-    train_pose ncf
-    train_detector
-    train_pose bl-full
+    train_pose ncf "$out/ncf" "$steps"
+    train_detector "$detector_steps"
+    train_pose bl-full "$out/bl-full" "$steps"
 fi
 detect_and_evaluate "$out/detector" "$out/detector_lmo-test.json" "$lmo" test \
     "$lmo/test_targets_bop19.json" "$out/eval"

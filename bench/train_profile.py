@@ -1,0 +1,120 @@
+"""Where a training step's time goes: data preparation, forward, loss, backward, optimizer.
+
+For one method's training recipe on real examples of a BOP split, the median seconds of each
+phase of a step over ``--steps`` steps (after a warm-up), its share of the step, the FLOPs of
+the forward and of the backward (torch's FLOP counter) and their rates against a large square
+matmul's rate in the same precision, measured first in the same run (the ceiling). The forward
+ends where the network returns (a forward hook), so "loss" is what the method computes on its
+outputs. The data preparation is what one process does per batch without DataLoader workers.
+
+    OMP_NUM_THREADS=1 .venv/bin/python bench/train_profile.py --data outputs/lmo_real/data \\
+        --split val_synth --obj-ids 1,5,6,8,9,10,11,12 [--method ncf] [--preset zoom] \\
+        [--batch 16] [--precision auto] [--steps 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from _common import matmul_rate
+from torch.utils.flop_counter import FlopCounterMode
+
+from ncf.config import TrainConfig, preset
+from ncf.methods.base import Targets, resolve_precision
+from ncf.methods.registry import METHOD_NAMES, method_of
+from ncf.training.loop import make_optimizer
+
+PHASES = ("data", "forward", "loss", "backward", "optimizer")
+
+
+def profile(cfg: TrainConfig, steps: int, device: str) -> tuple[dict[str, list[float]], dict]:
+    """Seconds of each phase per step, and the GFLOPs of the forward and backward of one step."""
+    model_cfg = preset(cfg.preset)
+    method = method_of(cfg.method, model_cfg)
+    dataset = method.dataset(cfg, cfg.split, model_cfg, cfg.augment, cfg.seed)
+    model_cfg = method.prepare(model_cfg, dataset, cfg)
+    model = method.network(model_cfg, len(dataset.objects)).to(device)
+    optimizer = make_optimizer(model, cfg)
+    targets = Targets.of(dataset, torch.device(device))
+    rng = np.random.default_rng(0)
+    marks: dict[str, float] = {}
+    model.register_forward_hook(lambda *_: marks.__setitem__("forward", time.perf_counter()))
+
+    def sync() -> None:
+        if device == "cuda":
+            torch.cuda.synchronize()
+
+    def step(times: dict[str, list[float]] | None) -> None:
+        start = time.perf_counter()
+        keys = rng.integers(0, len(dataset), cfg.batch_size)
+        batch = method.collate([dataset[(0, int(i))] for i in keys]).to(device)
+        sync()
+        began = time.perf_counter()
+        optimizer.zero_grad(set_to_none=True)
+        terms = method.loss(model, batch, targets, model_cfg, cfg.precision)
+        sync()
+        lossed = time.perf_counter()
+        terms.total.backward()
+        sync()
+        backward = time.perf_counter()
+        optimizer.step()
+        sync()
+        end = time.perf_counter()
+        if times is not None:
+            for name, seconds in zip(PHASES, (began - start, marks["forward"] - began,
+                                              lossed - marks["forward"], backward - lossed,
+                                              end - backward), strict=True):  # fmt: skip
+                times[name].append(seconds)
+
+    step(None)  # warm-up: oneDNN picks its kernels
+    with FlopCounterMode(display=False) as counter:
+        step(None)
+    flops = counter.get_flop_counts()["Global"]
+    backward = sum(n for op, n in flops.items() if "backward" in str(op))
+    gflop = {"forward+loss": (counter.get_total_flops() - backward) / 1e9,
+             "backward": backward / 1e9}  # fmt: skip
+    times: dict[str, list[float]] = {name: [] for name in PHASES}
+    for _ in range(steps):
+        step(times)
+    return times, gflop
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="a BOP dataset with the split")
+    parser.add_argument("--split", default="val_synth")
+    parser.add_argument("--obj-ids", default="1")
+    parser.add_argument("--method", choices=METHOD_NAMES, default="ncf")
+    parser.add_argument("--preset", default="zoom")
+    parser.add_argument("--batch", type=int, default=16)
+    parser.add_argument("--precision", choices=("fp32", "bf16", "auto"), default="auto")
+    parser.add_argument("--steps", type=int, default=20, help="timed steps")
+    parser.add_argument("--device", default="cpu")
+    args = parser.parse_args()
+    precision = resolve_precision(args.precision, torch.device(args.device))
+    obj_ids = tuple(int(v) for v in args.obj_ids.split(","))
+    cfg = TrainConfig(args.data, args.split, obj_ids, "", preset=args.preset, method=args.method,
+                      batch_size=args.batch, optimizer="adam", lr=1e-3, precision=precision,
+                      roll_deg=180.0, jitter_scale=0.25)  # fmt: skip
+    ceiling = matmul_rate(torch.float32 if precision == "fp32" else torch.bfloat16, args.device)
+    times, gflop = profile(cfg, args.steps, args.device)
+    medians = {name: float(np.median(values)) for name, values in times.items()}
+    total = sum(medians.values())
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {args.device}, "
+          f"{precision}; 2048² matmul {ceiling:.0f} GFLOP/s; {args.method} {args.preset} batch "
+          f"{args.batch} on {args.data} {args.split}: {total:.3f} s per step, "
+          f"{args.batch / total:.1f} views/s")  # fmt: skip
+    print(f"{'phase':>10} {'s':>8} {'share':>7} {'GFLOP':>8} {'GFLOP/s':>8} {'of matmul':>9}")
+    flops_of = {"forward": gflop["forward+loss"], "backward": gflop["backward"]}
+    for name in PHASES:
+        work = flops_of.get(name)
+        rate = "" if work is None else f"{work:>8.1f} {work / medians[name]:>8.0f} " \
+            f"{work / medians[name] / ceiling:>9.0%}"
+        print(f"{name:>10} {medians[name]:>8.4f} {medians[name] / total:>7.0%} {rate}")
+
+
+if __name__ == "__main__":
+    main()
