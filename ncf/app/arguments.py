@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import functools
 import sys
 from collections.abc import Callable
@@ -48,6 +49,8 @@ class OneLineErrors(TyperGroup):
         sys.exit(result if isinstance(result, int) else 0)
 
 
+LITERAL = "typing.Literal["
+"""How typer names a Literal option's type (its choices follow)."""
 METAVARS = {"int": "INTEGER", "float": "NUMBER", "str": "TEXT", "path": "PATH"}
 
 
@@ -58,6 +61,10 @@ def _name_metavar(param) -> None:
         param.metavar = " "
     elif param.metavar is None and hasattr(param, "bare_type"):
         kind = str(param.bare_type())
+        if kind.startswith(LITERAL) and kind.endswith("]"):  # the choices, as a user types them
+            choices = ast.literal_eval(f"({kind[len(LITERAL) : -1]},)")
+            param.metavar = "|".join(map(str, choices))
+            return
         param.metavar = METAVARS.get(kind.lower(), kind.upper())
 
 

@@ -6,10 +6,13 @@ Bad input gives one line on stderr naming the file or option and the field, and 
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from typer import rich_utils
 
 from ncf.app import arguments as arg
 from ncf.app.options import build, check_number, config_options, with_options
@@ -18,6 +21,10 @@ from ncf.app.training import REQUIRED
 from ncf.config import Device, InferenceConfig, TrainConfig
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob
+
+PIPED_HELP_WIDTH = 160
+"""The width of ``--help`` when it is not printed to a terminal (a terminal's own width
+otherwise; COLUMNS or TERMINAL_WIDTH override both)."""
 
 app = typer.Typer(
     cls=arg.OneLineErrors,
@@ -401,6 +408,18 @@ def demo_command(
 
     run_demo(out, train=train, runs_dir=runs, workers=workers, say=typer.echo,
              progress_factory=Progress.factory, test_seed=test_seed)  # fmt: skip
+
+
+COMMAND_ORDER = (
+    "demo", "estimate", "detect", "visualize", "evaluate", "analyze", "synth", "objects",
+    "preview", "train", "snapshot", "defaults", "info", "check-dataset", "toy-dataset",
+)  # fmt: skip
+"""``ncf --help`` lists the commands in the order a user meets them: the demo, a shipped model
+on one's own images and its scores, one's own data, training, then the tools."""
+app.registered_commands.sort(key=lambda command: COMMAND_ORDER.index(command.name))
+
+if not sys.stdout.isatty() and not ({"COLUMNS", "TERMINAL_WIDTH"} & set(os.environ)):
+    rich_utils.MAX_WIDTH = PIPED_HELP_WIDTH  # help into a file or a pager: not cut to 80
 
 
 def main() -> None:

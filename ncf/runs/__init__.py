@@ -19,6 +19,7 @@ safetensors: loading never unpickles anything. This module is the only one that 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -44,6 +45,8 @@ from ncf.runs.state import load_weights as load_weights  # the run folder's API 
 
 CONFIG, WEIGHTS, STATE = "config.json", "weights.safetensors", "state.safetensors"
 OBJECTS = "objects"
+SHIPPED_MODELS = Path(__file__).resolve().parents[1] / "weights" / OBJECTS
+"""The models folder that the runs shipped in the package share."""
 FORMAT = 2
 """config.json's ``format``; runs of earlier versions are refused with a clear message."""
 
@@ -141,9 +144,27 @@ class Run:
     def obj_ids(self) -> tuple[int, ...]:
         return tuple(sorted(self.objects))
 
-    @property
+    @functools.cached_property
     def models_folder(self) -> Path:
-        return self.path / self.models
+        """The folder ``models`` names; for a run that shares one (a shipped run) copied to
+        where that folder is not, the shipped runs' own (:data:`SHIPPED_MODELS`) when it holds
+        the run's models (the same vertices digests)."""
+        named = self.path / self.models
+        if self.models == OBJECTS or (named / "models_info.json").is_file():
+            return named
+        if self._models_in(SHIPPED_MODELS):
+            return SHIPPED_MODELS
+        return named
+
+    def _models_in(self, folder: Path) -> bool:
+        """Whether ``folder`` holds every model of the run, by their vertices digests."""
+        if not (folder / "models_info.json").is_file():
+            return False
+        paths = {obj_id: folder / model_filename(obj_id) for obj_id in self.objects}
+        return all(
+            path.is_file() and vertices_digest(read_ply(path)) == self.objects[obj_id].digest
+            for obj_id, path in paths.items()
+        )
 
     def models_info(self) -> dict[int, ModelInfo]:
         """The run's objects' models_info (diameter, bounding box, symmetries)."""

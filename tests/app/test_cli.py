@@ -1,7 +1,9 @@
 import json
+import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -224,6 +226,51 @@ def test_help_lists_the_choices_in_words_and_version_prints():
     assert "INTEGER" in result.output and "NUMBER" in result.output
     version = runner.invoke(app, ["--version"])
     assert version.exit_code == 0 and version.output.strip() == f"ncf {ncf.__version__}"
+
+
+def test_no_command_shows_a_choice_as_a_python_type_and_the_list_follows_a_users_order():
+    from ncf.app.cli import COMMAND_ORDER
+
+    listing = runner.invoke(app, ["--help"], env={"COLUMNS": "200"}).output
+    commands = listing[listing.index("Commands"):]
+    names = [line.split()[1] for line in commands.splitlines()
+             if line.startswith("│ ") and line[2] != " "]  # fmt: skip
+    assert names == list(COMMAND_ORDER) and names[:2] == ["demo", "estimate"]
+    for command in COMMAND_ORDER:
+        result = runner.invoke(app, [command, "--help"], env={"COLUMNS": "200"})
+        assert result.exit_code == 0, command
+        assert "TYPING" not in result.output.upper() or "typing" in command, command
+    estimate = runner.invoke(app, ["estimate", "--help"], env={"COLUMNS": "200"}).output
+    assert "auto|cpu|cuda" in estimate and "auto|fp32|bf16" in estimate
+
+
+def test_help_into_a_pipe_is_not_cut_to_80_columns():
+    env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "TERMINAL_WIDTH")}
+    out = subprocess.run([sys.executable, "-m", "ncf", "train", "--help"], capture_output=True,
+                         text=True, env=env, timeout=120).stdout  # fmt: skip
+    assert max(len(line) for line in out.splitlines()) > 120
+    assert "auto (CUDA when present), cpu or cuda." in out  # one option's help on one line
+
+
+def test_a_copy_of_a_shipped_run_estimates_anywhere(toy_root, tmp_path):
+    from ncf.app.demo import WEIGHTS
+    from ncf.runs import SHIPPED_MODELS, Run
+
+    copy = Path(shutil.copytree(WEIGHTS / "box_ncf", tmp_path / "elsewhere" / "run"))
+    assert Run.read(copy).models_folder == SHIPPED_MODELS
+    image = toy_root / "test" / "000001" / "rgb" / "000000.png"
+    args = ["estimate", "--run", str(copy), "--image", str(image), "--K", "300,300,160,120",
+            "--obj-id", "2", "--box", "100,60,120,100", "--json", str(tmp_path / "p.json"),
+            "--overlay", str(tmp_path / "p.png")]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "p.png").is_file()
+    config = json.loads((copy / "config.json").read_text())
+    config["objects"]["2"]["digest"] = "0" * 16  # another model of the same id: not borrowed
+    (copy / "config.json").write_text(json.dumps(config))
+    assert Run.read(copy).models_folder == copy / "../objects"
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2 and "objects" in result.stderr
 
 
 def test_an_unknown_option_or_a_bad_value_is_one_line():
