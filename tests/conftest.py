@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 import shutil
+import tempfile
 import types
 from pathlib import Path
 
@@ -12,6 +14,10 @@ import torch
 from hypothesis import settings
 
 from ncf.synth.toy import write_toy_dataset
+
+# ncf's cache (zoom mode's query points) of this session's tests, never the user's: subprocesses
+# the tests start inherit it.
+os.environ["NCF_CACHE"] = tempfile.mkdtemp(prefix="ncf-test-cache-")
 
 # Derandomised: a property test that fails, fails the same way on every run and machine.
 settings.register_profile("ncf", derandomize=True, deadline=None, max_examples=25)

@@ -25,6 +25,7 @@ from ncf.datasets.examples import InstanceSet, TrainingObject
 from ncf.datasets.full_image import stack_items
 from ncf.datasets.pixels import MaskKind, PixelBatch, read_instance_mask, sample_pixels
 from ncf.datasets.queries import PosedModel, surface_points
+from ncf.datasets.query_cache import cache_key, load_or_build, mesh_digest
 from ncf.geometry.camera import unproject
 from ncf.geometry.mesh import bounding_sphere
 from ncf.geometry.zoom import Zoom, zoom_on_point
@@ -190,20 +191,27 @@ class ZoomViews(InstanceSet):
 
 
 class ZoomFieldExamples(ZoomViews):
-    """Zoom-mode NCF examples (keys of :class:`ZoomFieldBatch`); samples cached at build."""
+    """Zoom-mode NCF examples (keys of :class:`ZoomFieldBatch`); the instances' query points
+    computed at build, or read from the cache on disk (:mod:`ncf.datasets.query_cache`)."""
 
     def __init__(self, *args, progress=lambda done, total: None, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        self.cache: list[CachedSamples] = []
-        for i, example in enumerate(self.examples):
-            rng = np.random.default_rng([self.seed, 1 << 21, i])
-            self.cache.append(cache_samples(self.object_of(i), example.gt, self.samples, rng))
-            progress(i + 1, len(self.examples))
+        digests = [mesh_digest(o.mesh) for o in self.objects]
+        instances = [(digests[self.obj_index[e.gt.obj_id]], e.gt.cam_R_obj, e.gt.cam_t_obj)
+                     for e in self.examples]  # fmt: skip
+        key, described = cache_key(instances, self.samples, self.seed)
+        self.cache = load_or_build(key, described, len(self.examples), self._samples, progress)
+
+    def _samples(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Instance ``index``'s query points (:func:`cache_samples`), as arrays."""
+        rng = np.random.default_rng([self.seed, 1 << 21, index])
+        cached = cache_samples(self.object_of(index), self.examples[index].gt, self.samples, rng)
+        return cached.pts_cam, cached.coords_obj, cached.sdf
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict:
         index, rng, zoom, rgb = self.zoomed(key)
-        cached = self.cache[index]
-        pts = zoom.to_zoom(cached.pts_cam.astype(np.float64))
+        pts_cam, coords_obj, sdf = self.cache.of(index)
+        pts = zoom.to_zoom(pts_cam.astype(np.float64))
         uv, depth = zoom_inputs(zoom, pts)
         size = self.zoom_cfg.size
         seen = np.flatnonzero((uv >= 0).all(1) & (uv < size).all(1) & (pts[:, 2] > 0))
@@ -216,8 +224,8 @@ class ZoomFieldExamples(ZoomViews):
             "uv": uv[pick].astype(np.float32),
             "depth": depth[pick].astype(np.float32),
             "scale": np.float32(zoom_scale(zoom)),
-            "coords_mm": cached.coords_obj[pick],
-            "sdf": cached.sdf[pick],
+            "coords_mm": coords_obj[pick],
+            "sdf": sdf[pick],
             "obj": self.obj_index[self.examples[index].gt.obj_id],
             "index": index,
         }
