@@ -31,7 +31,8 @@ PHASES = ("data", "forward", "loss", "backward", "optimizer")
 
 
 def profile(cfg: TrainConfig, steps: int, device: str) -> tuple[dict[str, list[float]], dict]:
-    """Seconds of each phase per step, and the GFLOPs of the forward and backward of one step."""
+    """Seconds of each phase per step, and the GFLOPs of one step's forward (with the loss)
+    and backward."""
     model_cfg = preset(cfg.preset)
     method = method_of(cfg.method, model_cfg)
     dataset = method.dataset(cfg, cfg.split, model_cfg, cfg.augment, cfg.seed)
@@ -70,12 +71,16 @@ def profile(cfg: TrainConfig, steps: int, device: str) -> tuple[dict[str, list[f
                 times[name].append(seconds)
 
     step(None)  # warm-up: oneDNN picks its kernels
-    with FlopCounterMode(display=False) as counter:
-        step(None)
-    flops = counter.get_flop_counts()["Global"]
-    backward = sum(n for op, n in flops.items() if "backward" in str(op))
-    gflop = {"forward+loss": (counter.get_total_flops() - backward) / 1e9,
-             "backward": backward / 1e9}  # fmt: skip
+    keys = rng.integers(0, len(dataset), cfg.batch_size)
+    batch = method.collate([dataset[(0, int(i))] for i in keys]).to(device)
+    optimizer.zero_grad(set_to_none=True)
+    with FlopCounterMode(display=False) as forward:
+        terms = method.loss(model, batch, targets, model_cfg, cfg.precision)
+    with FlopCounterMode(display=False) as backward:
+        terms.total.backward()
+    optimizer.step()
+    gflop = {"forward": forward.get_total_flops() / 1e9,
+             "backward": backward.get_total_flops() / 1e9}  # fmt: skip
     times: dict[str, list[float]] = {name: [] for name in PHASES}
     for _ in range(steps):
         step(times)
@@ -108,7 +113,7 @@ def main() -> None:
           f"{args.batch} on {args.data} {args.split}: {total:.3f} s per step, "
           f"{args.batch / total:.1f} views/s")  # fmt: skip
     print(f"{'phase':>10} {'s':>8} {'share':>7} {'GFLOP':>8} {'GFLOP/s':>8} {'of matmul':>9}")
-    flops_of = {"forward": gflop["forward+loss"], "backward": gflop["backward"]}
+    flops_of = gflop
     for name in PHASES:
         work = flops_of.get(name)
         rate = "" if work is None else f"{work:>8.1f} {work / medians[name]:>8.0f} " \

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import importlib.util
 import os
 import shutil
@@ -18,6 +19,7 @@ from ncf.synth.toy import write_toy_dataset
 # ncf's cache (zoom mode's query points) of this session's tests, never the user's: subprocesses
 # the tests start inherit it.
 os.environ["NCF_CACHE"] = tempfile.mkdtemp(prefix="ncf-test-cache-")
+atexit.register(shutil.rmtree, os.environ["NCF_CACHE"], True)
 
 # Derandomised: a property test that fails, fails the same way on every run and machine.
 settings.register_profile("ncf", derandomize=True, deadline=None, max_examples=25)
