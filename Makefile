@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEMO_DIR ?= outputs/demo
 
-.PHONY: setup demo test lint bench clean system-deps
+.PHONY: setup demo test lint bench clean system-deps photos
 
 setup: $(STAMP)
 
@@ -23,6 +23,10 @@ $(STAMP): pyproject.toml constraints.txt constraints-py310.txt scripts/ensure_sy
 
 demo: $(STAMP)
 	@bash scripts/demo.sh $(DEMO_DIR)
+
+# Optional: photographs and textures from Debian's packages into ncf's cache (ncf photos).
+photos: $(STAMP)
+	$(BIN)/ncf photos
 
 lint: $(STAMP)
 	$(BIN)/ruff check ncf tests bench

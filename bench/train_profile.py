@@ -7,14 +7,19 @@ matmul's rate in the same precision, measured first in the same run (the ceiling
 ends where the network returns (a forward hook), so "loss" is what the method computes on its
 outputs. The data preparation is what one process does per batch without DataLoader workers.
 
+With ``--levers``, the step (data and model, median) of the recipe as it is against the same
+step with one lever changed at a time, in the same run: fp32 instead of bf16, the network in
+channels_last, the network through ``torch.compile``.
+
     OMP_NUM_THREADS=1 .venv/bin/python bench/train_profile.py --data outputs/lmo_real/data \\
         --split val_synth --obj-ids 1,5,6,8,9,10,11,12 [--method ncf] [--preset zoom] \\
-        [--batch 16] [--precision auto] [--steps 20]
+        [--batch 16] [--precision auto] [--steps 20] [--levers]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -30,7 +35,11 @@ from ncf.training.loop import make_optimizer
 PHASES = ("data", "forward", "loss", "backward", "optimizer")
 
 
-def profile(cfg: TrainConfig, steps: int, device: str) -> tuple[dict[str, list[float]], dict]:
+LEVERS = ("as is", "fp32", "channels_last", "torch.compile")
+
+
+def profile(cfg: TrainConfig, steps: int, device: str, lever: str = "as is",
+            ) -> tuple[dict[str, list[float]], dict]:  # fmt: skip
     """Seconds of each phase per step, and the GFLOPs of one step's forward (with the loss)
     and backward."""
     model_cfg = preset(cfg.preset)
@@ -39,6 +48,11 @@ def profile(cfg: TrainConfig, steps: int, device: str) -> tuple[dict[str, list[f
     model_cfg = method.prepare(model_cfg, dataset, cfg)
     model = method.network(model_cfg, len(dataset.objects)).to(device)
     optimizer = make_optimizer(model, cfg)
+    net = model
+    if lever == "channels_last":
+        net = model.to(memory_format=torch.channels_last)
+    elif lever == "torch.compile":
+        net = torch.compile(model)
     targets = Targets.of(dataset, torch.device(device))
     rng = np.random.default_rng(0)
     marks: dict[str, float] = {}
@@ -55,7 +69,7 @@ def profile(cfg: TrainConfig, steps: int, device: str) -> tuple[dict[str, list[f
         sync()
         began = time.perf_counter()
         optimizer.zero_grad(set_to_none=True)
-        terms = method.loss(model, batch, targets, model_cfg, cfg.precision)
+        terms = method.loss(net, batch, targets, model_cfg, cfg.precision)
         sync()
         lossed = time.perf_counter()
         terms.total.backward()
@@ -65,12 +79,19 @@ def profile(cfg: TrainConfig, steps: int, device: str) -> tuple[dict[str, list[f
         sync()
         end = time.perf_counter()
         if times is not None:
-            for name, seconds in zip(PHASES, (began - start, marks["forward"] - began,
-                                              lossed - marks["forward"], backward - lossed,
-                                              end - backward), strict=True):  # fmt: skip
+            forward = marks.get("forward", lossed)  # a compiled network may run no hook
+            for name, seconds in zip(PHASES, (began - start, forward - began, lossed - forward,
+                                              backward - lossed, end - backward),
+                                     strict=True):  # fmt: skip
                 times[name].append(seconds)
+        marks.clear()
 
-    step(None)  # warm-up: oneDNN picks its kernels
+    step(None)  # warm-up: oneDNN picks its kernels (torch.compile compiles)
+    if lever != "as is":
+        times: dict[str, list[float]] = {name: [] for name in PHASES}
+        for _ in range(steps):
+            step(times)
+        return times, {}
     keys = rng.integers(0, len(dataset), cfg.batch_size)
     batch = method.collate([dataset[(0, int(i))] for i in keys]).to(device)
     optimizer.zero_grad(set_to_none=True)
@@ -98,6 +119,8 @@ def main() -> None:
     parser.add_argument("--precision", choices=("fp32", "bf16", "auto"), default="auto")
     parser.add_argument("--steps", type=int, default=20, help="timed steps")
     parser.add_argument("--device", default="cpu")
+    parser.add_argument("--levers", action="store_true", help="the recipe against one lever "
+                        "changed at a time (torch.compile takes minutes to compile)")
     args = parser.parse_args()
     precision = resolve_precision(args.precision, torch.device(args.device))
     obj_ids = tuple(int(v) for v in args.obj_ids.split(","))
@@ -119,6 +142,16 @@ def main() -> None:
         rate = "" if work is None else f"{work:>8.1f} {work / medians[name]:>8.0f} " \
             f"{work / medians[name] / ceiling:>9.0%}"
         print(f"{name:>10} {medians[name]:>8.4f} {medians[name] / total:>7.0%} {rate}")
+    if args.levers:
+        print(f"{'lever':>14} {'s/step':>8} {'views/s':>8} {'× as is':>8}")
+        reference = None
+        for lever in LEVERS:
+            changed = cfg if lever != "fp32" else dataclasses.replace(cfg, precision="fp32")
+            step_times, _ = profile(changed, args.steps, args.device, lever)
+            seconds = sum(float(np.median(v)) for v in step_times.values())
+            reference = reference or seconds
+            print(f"{lever:>14} {seconds:>8.3f} {args.batch / seconds:>8.1f} "
+                  f"{reference / seconds:>8.2f}", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import ncf
 
 ROOT = Path(ncf.__file__).parent
 LAYERS = [
-    {"errors", "config"},
+    {"errors", "config", "cache"},
     {"geometry"},
     {"bop"},
     {"render"},

@@ -110,6 +110,22 @@ def objects_command(
     typer.echo(write_builtin_models(out))
 
 
+@app.command("photos")
+@arg.reports_bad_input
+def photos_command(
+    out: Annotated[Path | None, typer.Option(
+        help="Folder to write (default: photos in ncf's cache, $NCF_CACHE or ~/.cache/ncf).",
+        metavar="FOLDER")] = None,
+) -> None:  # fmt: skip
+    """Fetch photographs and textures from Debian's packages (apt-get download, ~170 MB) for
+    `ncf synth --backgrounds FOLDER`; each package's licence beside its images."""
+    from ncf.synth.photo_packages import fetch, photos_folder
+
+    folder = out or photos_folder()
+    counts = fetch(folder, say=lambda line: typer.echo(line, err=True))
+    typer.echo(f"{sum(counts.values())} images in {folder}: use ncf synth --backgrounds {folder}")
+
+
 @app.command("preview")
 @arg.reports_bad_input
 def preview_command(
@@ -412,7 +428,7 @@ def demo_command(
 
 COMMAND_ORDER = (
     "demo", "estimate", "detect", "visualize", "evaluate", "analyze", "synth", "objects",
-    "preview", "train", "snapshot", "defaults", "info", "check-dataset", "toy-dataset",
+    "photos", "preview", "train", "snapshot", "defaults", "info", "check-dataset", "toy-dataset",
 )  # fmt: skip
 """``ncf --help`` lists the commands in the order a user meets them: the demo, a shipped model
 on one's own images and its scores, one's own data, training, then the tools."""

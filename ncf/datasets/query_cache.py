@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ncf.cache import cache_folder
 from ncf.config import ZoomSampleConfig
 
 ARRAYS = ("pts", "coords", "sdf")
@@ -35,14 +36,6 @@ DRAWN_PER_STEP = frozenset({"per_view", "mask_pixels", "other_pixels"})
 """Sample settings that the cached points do not depend on (a step's draw from them)."""
 CHUNK = 64
 """Instances per task of a building process."""
-
-
-def cache_folder() -> Path:
-    """ncf's cache: ``$NCF_CACHE``, else ``$XDG_CACHE_HOME/ncf``, else ``~/.cache/ncf``."""
-    if os.environ.get("NCF_CACHE"):
-        return Path(os.environ["NCF_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "ncf"
 
 
 def mesh_digest(mesh) -> str:
