@@ -26,6 +26,7 @@ Precision = Literal["auto", "fp32", "bf16"]
 """fp32, bf16 autocast, or auto: bf16 where the device computes it natively (CUDA with bf16,
 CPUs with AMX or AVX-512 BF16), fp32 elsewhere — a CPU without them emulates bf16 several times
 slower than fp32 (docs/training.md, "Throughput")."""
+Augmentation = Literal["mild", "cosypose", "strong"]
 Device = Literal["auto", "cpu", "cuda"]
 OptimizerName = Literal["rmsprop", "adam", "adamw"]
 Schedule = Literal["constant", "cosine"]
@@ -324,6 +325,9 @@ class TrainConfig:
     """Held-out instances whose pose the whole method estimates at each validation (0: none)."""
     augment: bool = True
     """Photometric augmentation (contrast, brightness, colour, sharpness, blur)."""
+    augmentation: Augmentation = "mild"
+    """With augment, the photometric recipe: mild (the paper's kinds in narrow ranges),
+    cosypose or strong (GDR-Net's): ncf/datasets/augment.py."""
     roll_deg: float = 0.0
     """Camera-roll augmentation: each training image turned about the optical axis (in zoom
     mode: the zoom axis) by a uniform angle in ± this, the GT pose with it (exact)."""

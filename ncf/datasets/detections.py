@@ -91,7 +91,7 @@ class DetectorExamples(InstanceSet):
     (seed, epoch, i)."""
 
     def __init__(self, root: str | Path, split: str, obj_ids: tuple[int, ...],
-                 cfg: DetectorConfig, augment_images: bool = True, seed: int = 0,
+                 cfg: DetectorConfig, augment_images: bool | str = True, seed: int = 0,
                  ) -> None:  # fmt: skip
         super().__init__(root, split, obj_ids, augment_images, seed)
         self.cfg = cfg
@@ -149,7 +149,7 @@ class DetectorExamples(InstanceSet):
             scale *= factor
         image = warp_to_input(rgb, scale, dx, dy, cfg)
         if self.augment_images:
-            image = augment(image, rng)
+            image = augment(image, rng, self.augmentation)
         boxes = record.boxes * scale + np.array([dx, dy, 0.0, 0.0])
         targets = centre_targets(boxes, record.obj, record.visib, len(self.objects), cfg)
         padded = np.zeros((MAX_BOXES, 4), np.float32)

@@ -84,7 +84,7 @@ class InstanceSet(torch.utils.data.Dataset):
     """
 
     def __init__(self, root: str | Path, split: str, obj_ids: tuple[int, ...],
-                 augment_images: bool = True, seed: int = 0) -> None:  # fmt: skip
+                 augment_images: bool | str = True, seed: int = 0) -> None:  # fmt: skip
         self.dataset = BopDataset(root)
         self.split = split
         infos = self.dataset.models_info("models")
@@ -97,7 +97,10 @@ class InstanceSet(torch.utils.data.Dataset):
             for i in obj_ids
         ]
         self.obj_index = {o.obj_id: k for k, o in enumerate(self.objects)}
-        self.augment_images, self.seed, self.epoch = augment_images, seed, 0
+        # augment_images: False, True (the mild recipe) or a recipe's name (datasets.augment).
+        self.augmentation = ("mild" if augment_images is True else augment_images) or None
+        self.augment_images = self.augmentation is not None
+        self.seed, self.epoch = seed, 0
         wanted = set(obj_ids)
         self.examples = [
             example

@@ -40,7 +40,7 @@ class ReferenceViews(InstanceSet):
     """Instances of one object seen through the reference camera of ``model_cfg``."""
 
     def __init__(self, root: str | Path, split: str, obj_id: int, model_cfg: ModelConfig,
-                 sample_cfg: SampleConfig | None = None, augment_images: bool = True,
+                 sample_cfg: SampleConfig | None = None, augment_images: bool | str = True,
                  seed: int = 0, roll_deg: float = 0.0) -> None:  # fmt: skip
         super().__init__(root, split, (obj_id,), augment_images, seed)
         self.model_cfg, self.sample_cfg = model_cfg, sample_cfg or SampleConfig()
@@ -64,7 +64,7 @@ class ReferenceViews(InstanceSet):
             roll = camera_roll(np.deg2rad(rng.uniform(-self.roll_deg, self.roll_deg)))
         rgb = remap_to_reference(self.source_rgb(index), example.K, self.model_cfg.camera, roll)
         if self.augment_images:
-            rgb = augment(rgb, rng)
+            rgb = augment(rgb, rng, self.augmentation)
         gt = example.gt
         gt = GroundTruth(gt.obj_id, roll @ gt.cam_R_obj, roll @ gt.cam_t_obj)
         return ReferenceView(index, example, rng, rgb, gt, roll)

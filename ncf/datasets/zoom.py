@@ -141,7 +141,7 @@ class ZoomViews(InstanceSet):
 
     def __init__(self, root: str | Path, split: str, obj_ids: tuple[int, ...],
                  zoom: ZoomConfig, samples: ZoomSampleConfig | None = None,
-                 jitter: ZoomJitter | None = None, augment_images: bool = True,
+                 jitter: ZoomJitter | None = None, augment_images: bool | str = True,
                  seed: int = 0) -> None:  # fmt: skip
         super().__init__(root, split, obj_ids, augment_images, seed)
         self.zoom_cfg = zoom
@@ -186,7 +186,7 @@ class ZoomViews(InstanceSet):
         rgb = cv2.warpPerspective(self.source_rgb(index), zoom.homography(self.examples[index].K),
                                   (size, size), flags=cv2.INTER_LINEAR)  # fmt: skip
         if self.augment_images:
-            rgb = augment(rgb, rng)
+            rgb = augment(rgb, rng, self.augmentation)
         return index, rng, zoom, rgb
 
 

@@ -38,9 +38,10 @@ class Method(Protocol):
     multi_object: bool
     """One network for several objects (zoom mode, the detector), or one object per run."""
 
-    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
+    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool | str,
                 seed: int, progress=None) -> InstanceSet:  # fmt: skip
-        """The training (or validation) examples of ``split``; ``progress(done, total)`` is
+        """The training (or validation) examples of ``split``, augmented as ``augment`` says
+        (False, True or a recipe of :mod:`ncf.datasets.augment`); ``progress(done, total)`` is
         told how far a long preparation (e.g. caching query points) has come."""
         ...
 

@@ -50,7 +50,7 @@ class BaselineMethod:
         self.estimates_poses = True
         self.multi_object = zoom
 
-    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
+    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool | str,
                 seed: int, progress=None) -> InstanceSet:  # fmt: skip
         roll = cfg.roll_deg if augment else 0.0
         if self.zoom:

@@ -92,7 +92,7 @@ class DetectorMethod:
     estimates_poses = False
     multi_object = True
 
-    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
+    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool | str,
                 seed: int, progress=None) -> DetectorExamples:  # fmt: skip
         return DetectorExamples(cfg.dataset, split, cfg.obj_ids, model_cfg.detector, augment,
                                 seed)  # fmt: skip

@@ -60,7 +60,7 @@ class NcfMethod:
     estimates_poses = True
     multi_object = False
 
-    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
+    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool | str,
                 seed: int, progress=None) -> NcfExamples:  # fmt: skip
         (obj_id,) = cfg.obj_ids
         return NcfExamples(cfg.dataset, split, obj_id, model_cfg, cfg.samples, augment, seed,

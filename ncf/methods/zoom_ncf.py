@@ -45,7 +45,7 @@ class ZoomNcfMethod:
     estimates_poses = True
     multi_object = True
 
-    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool,
+    def dataset(self, cfg: TrainConfig, split: str, model_cfg: ModelConfig, augment: bool | str,
                 seed: int, progress=None) -> ZoomFieldExamples:  # fmt: skip
         jitter = ZoomJitter(cfg.jitter_shift, cfg.jitter_scale, cfg.roll_deg if augment else 0.0)
         return ZoomFieldExamples(cfg.dataset, split, cfg.obj_ids, model_cfg.zoom,

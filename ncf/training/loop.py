@@ -239,7 +239,8 @@ def _train(cfg: TrainConfig, resume: bool, progress: Callable[[StepLog], None],
         model_cfg = dataclasses.replace(model_cfg, loss=loss)
     method = method_of(cfg.method, model_cfg)
     check_objects(cfg, method.multi_object)
-    dataset = method.dataset(cfg, cfg.split, model_cfg, cfg.augment, cfg.seed,
+    augmentation = cfg.augmentation if cfg.augment else False
+    dataset = method.dataset(cfg, cfg.split, model_cfg, augmentation, cfg.seed,
                              lambda done, total: prepare(cfg.split, done, total))  # fmt: skip
     if cfg.epochs is not None:
         steps = math.ceil(cfg.epochs * len(dataset) / (cfg.batch_size * world))

@@ -296,3 +296,13 @@ def test_a_start_from_another_run_is_checked_before_any_data(toy_root, tmp_path,
         with pytest.raises(DataError, match=r"nowhere/config\.json"):
             train(config(toy_root, tmp_path / "new", init_from=str(tmp_path / "nowhere")))
     assert not (tmp_path / "new").exists()  # refused before anything is written
+
+
+def test_a_named_augmentation_trains_is_stored_and_changes_the_batches(toy_root, tmp_path):
+    import json
+
+    mild = [log.loss for log in train(config(toy_root, tmp_path / "mild", steps=2))]
+    strong = [log.loss for log in train(config(toy_root, tmp_path / "strong", steps=2,
+                                               augmentation="strong"))]  # fmt: skip
+    stored = json.loads((tmp_path / "strong" / "config.json").read_text())["train"]
+    assert stored["augmentation"] == "strong" and strong != mild
