@@ -263,7 +263,7 @@ def run_demo(
         test_seed: draw the test split with this seed (default: the recipe's).
     """
     from ncf.app.commands import load_runs
-    from ncf.app.report import ORACLE, DemoMethod, write_report
+    from ncf.app.report import ORACLE, DemoMethod, slug, write_report
     from ncf.eval import analysis
     from ncf.eval.evaluate import evaluate, evaluate_detections_to_folder, write_evaluation
     from ncf.inference.detections import GtDetections
@@ -321,17 +321,17 @@ def run_demo(
     methods: dict[str, DemoMethod] = {}
     for method, name, source in rows:
         estimators, _ = load_runs([run.path for run in runs[method]])
-        slug = _slug(name)
-        csv = out / "results" / f"{slug.replace('-', '')}_demo-{split}.csv"
+        folder = slug(name)
+        csv = out / "results" / f"{folder.replace('-', '')}_demo-{split}.csv"
         say(f"3. estimating with {name} ({len(estimators)} objects) → {csv}")
         needs = any(e.needs_boxes for e in estimators.values())
         estimate_split(estimators, data, split, csv, depth_range=recipe.depth_range,
-                       correspondences_dir=out / "correspondences" / slug,
+                       correspondences_dir=out / "correspondences" / folder,
                        progress=bar(f"estimate {name}", recipe.test_images),
                        detections=source if needs else None)  # fmt: skip
         evaluation = evaluate(data, split, csv, targets)
-        write_evaluation(out / "eval" / slug, evaluation)
-        own = _own_evaluation(data, split, csv, sorted(estimators), scored, out / "eval", slug)
+        write_evaluation(out / "eval" / folder, evaluation)
+        own = _own_evaluation(data, split, csv, sorted(estimators), scored, out / "eval", folder)
         methods[name] = DemoMethod(estimators, evaluation, recipe_of(runs[method]),
                                    source if needs else None, own)  # fmt: skip
         ar = evaluation.scores.get("bop19_average_recall", float("nan"))
@@ -344,9 +344,9 @@ def run_demo(
     diameters = {i: m.diameter for i, m in _dataset(data).models_info("models_eval").items()}
     mssd = analysis.mssd_by_visibility(evaluations, diameters)
     inliers = {
-        name: analysis.inlier_fractions(data, split, out / "correspondences" / _slug(name))
+        name: analysis.inlier_fractions(data, split, out / "correspondences" / slug(name))
         for name in methods
-        if (out / "correspondences" / _slug(name)).is_dir()
+        if (out / "correspondences" / slug(name)).is_dir()
     }
     report = write_report(out, data, methods, mssd, inliers, recipe, split,
                           scored if targets is not None else None)
@@ -395,11 +395,6 @@ def _targets_of(data: Path, split: str, objects: list[int], path: Path
         return None
     save_targets(path, kept)
     return path
-
-
-def _slug(name: str) -> str:
-    """A method's display name as a file name: ``NCF, GT boxes`` → ``ncf-gt-boxes``."""
-    return "-".join("".join(c if c.isalnum() else " " for c in name.lower()).split())
 
 
 def _dataset(data: Path):

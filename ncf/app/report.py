@@ -228,7 +228,7 @@ def gallery(out: Path, data: Path, methods: dict[str, DemoMethod],
             result = estimator.estimate(rgb, K, gt.obj_id, depth_range=depth_range,
                                         boxes=theirs)[0]  # fmt: skip
             pose = (result.cam_R_obj, result.cam_t_obj) if result.has_pose else None
-            key = f"overlay_{_slug(name)}"
+            key = f"overlay_{slug(name)}"
             path = folder / f"{key}.png"
             write_rgb(path, pose_overlay(rgb, mesh, K, pose, pose_gt))
             figures.files[key] = path
@@ -248,8 +248,9 @@ def gallery(out: Path, data: Path, methods: dict[str, DemoMethod],
     return f'<div class="gallery">{"".join(parts)}</div>'
 
 
-def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() else "-" for c in name.lower())
+def slug(name: str) -> str:
+    """A method's display name as a file name: ``NCF, GT boxes`` → ``ncf-gt-boxes``."""
+    return "-".join("".join(c if c.isalnum() else " " for c in name.lower()).split())
 
 
 def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: dict,

@@ -40,3 +40,10 @@ def test_the_object_table_has_no_ratio_without_both_methods():
     page = object_table({"NCF": evaluation(0.5, {1: 0.5}), "BL-visib": evaluation(0.4, {1: 0.4})},
                         {1: "pebble"})  # fmt: skip
     assert "÷" not in page and "×" not in page
+
+
+def test_a_methods_name_has_one_file_name_everywhere():
+    from ncf.app.report import slug
+
+    assert slug("NCF, GT boxes") == "ncf-gt-boxes"
+    assert [slug(n) for n in ("NCF", "BL-full", "BL-visib")] == ["ncf", "bl-full", "bl-visib"]

@@ -180,12 +180,13 @@ def test_a_snapshot_is_compact_and_holds_the_whole_state(rendered, straight, tmp
 def test_signals_ask_once_and_a_second_ctrl_c_aborts():
     stop = StopRequest()
     told = []
+    before = signal.getsignal(signal.SIGINT)  # the default, or SIG_IGN under nohup
     with stop.catching_signals(told.append):
         os.kill(os.getpid(), signal.SIGINT)
         assert stop.requested(1) == "SIGINT" and told == ["SIGINT"]
         with pytest.raises(KeyboardInterrupt):
             os.kill(os.getpid(), signal.SIGINT)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) == before
 
 
 def test_a_resumed_run_keeps_its_settings(straight):
