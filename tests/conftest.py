@@ -14,10 +14,13 @@ import pytest
 import torch
 from hypothesis import settings
 
+from ncf.cache import cache_folder
 from ncf.synth.toy import write_toy_dataset
 
 # ncf's cache (zoom mode's query points) of this session's tests, never the user's: subprocesses
 # the tests start inherit it.
+USER_CACHE = cache_folder()
+"""The user's cache (optional data a test may use where it was fetched: ImageNet weights)."""
 os.environ["NCF_CACHE"] = tempfile.mkdtemp(prefix="ncf-test-cache-")
 atexit.register(shutil.rmtree, os.environ["NCF_CACHE"], True)
 
