@@ -49,14 +49,23 @@ class SplitRecipe:
 
 def split_digests(dataset: Path, split: str) -> dict[str, str]:
     """SHA-256 of each part of a split that training reads: the ``models`` and ``models_eval``
-    folders, ``camera.json`` and every scene folder of ``split`` (each over its files' relative
-    paths and bytes, in sorted order). DataError when the split is missing."""
+    folders, ``camera.json`` and, in every scene folder of ``split``, each of its folders
+    (``rgb``, ``depth``, ``mask``, ``mask_visib``) and files (each over its files' relative paths
+    and bytes, in sorted order): a difference says which kind of file differs where (the pixels
+    of the images alone, or the geometry too). DataError when the split is missing."""
     dataset = Path(dataset)
     if not (dataset / split).is_dir():
         raise DataError(dataset / split, None, "split folder not found")
     parts = [dataset / "models", dataset / "models_eval", dataset / "camera.json"]
-    parts += sorted(p for p in (dataset / split).iterdir() if p.is_dir())
+    for scene in sorted(p for p in (dataset / split).iterdir() if p.is_dir()):
+        parts += sorted(scene.iterdir())
     return {p.relative_to(dataset).as_posix(): _digest(p) for p in parts if p.exists()}
+
+
+def scene_folders(recipe: SplitRecipe) -> list[str]:
+    """The split's scene folders the recipe records (``SPLIT/SCENE``)."""
+    prefix = f"{recipe.split}/"
+    return sorted({"/".join(p.split("/")[:2]) for p in recipe.digests if p.startswith(prefix)})
 
 
 def _digest(path: Path) -> str:

@@ -164,7 +164,7 @@ def _split_present(folder: Path, recipe: SplitRecipe) -> bool:
     """Whether the split has all the parts its recipe records (a split only begun is rendered
     on, as ``ncf synth`` resumes)."""
     split = folder / recipe.split
-    scenes = [p for p in recipe.digests if p.startswith(f"{recipe.split}/")]
+    scenes = data_recipe.scene_folders(recipe)
     complete = all((folder / p / "scene_gt_info.json").is_file() for p in scenes)
     return split.is_dir() and complete and (folder / "models").is_dir()
 

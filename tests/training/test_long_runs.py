@@ -154,7 +154,7 @@ def test_a_snapshot_refuses_other_data_and_writes_nothing(rendered, tmp_path):
     snapshot = read_snapshot(tmp_path / "a.st")
     rgb = sorted((data / "train_s" / "000001" / "rgb").iterdir())[0]
     rgb.write_bytes(rgb.read_bytes()[:-1] + b"\0")
-    with pytest.raises(DataError, match=r"train_s/000001.*differs from the data the run trained"):
+    with pytest.raises(DataError, match=r"train_s/000001/rgb: differs from the data the run"):
         restore(snapshot, tmp_path / "b")
     assert not (tmp_path / "b").exists()
     with pytest.raises(DataError, match="exists and is not empty"):
