@@ -221,7 +221,7 @@ def logged_steps(run: Path) -> int:
         return 0
 
 
-@pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL"])
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGINT", "SIGKILL"])
 def test_a_killed_command_continues_to_the_same_weights(rendered, tmp_path, how):
     run = tmp_path / "run"
     cmd = ncf("train", "--dataset", str(rendered), "--out", str(run), "--steps", "100000",
@@ -235,10 +235,10 @@ def test_a_killed_command_continues_to_the_same_weights(rendered, tmp_path, how)
     out, err = proc.communicate(timeout=60)
     state = load_file(str(run / "state.safetensors"))
     stopped = int(state["step"])
-    if how == "SIGTERM":
-        assert proc.returncode == 143, err[-2000:]
+    if how in ("SIGTERM", "SIGINT"):
+        assert proc.returncode == {"SIGTERM": 143, "SIGINT": 130}[how], err[-2000:]
         assert f"continue with: ncf train --resume --out {run}" in out
-        assert stopped >= 7 and "SIGTERM: stopping after this step" in err
+        assert stopped >= 7 and f"{how}: stopping after this step" in err
     else:
         assert proc.returncode == -signal.SIGKILL
         assert stopped % 3 == 0 and stopped >= 6
@@ -279,3 +279,20 @@ def test_every_ddp_process_stops_after_the_same_step(rendered, tmp_path):
     step = int(lines[0].split()[3])
     assert int(load_file(str(run / "state.safetensors"))["step"]) == step
     assert np.isfinite(float(open(run / "log.csv").read().splitlines()[-1].split(",")[1]))
+
+
+def test_a_second_ctrl_c_aborts_the_command_with_130():
+    """What a KeyboardInterrupt (the second SIGINT) becomes at the command line."""
+    program = ("import typer\n"
+               "from ncf.app.arguments import OneLineErrors\n"
+               "app = typer.Typer(cls=OneLineErrors)\n"
+               "@app.command()\n"
+               "def run() -> None:\n"
+               "    raise KeyboardInterrupt\n"
+               "@app.command()\n"
+               "def other() -> None:\n"
+               "    pass\n"
+               "app(['run'])\n")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True,
+                          env=env(), timeout=120)  # fmt: skip
+    assert proc.returncode == 130 and "Traceback" not in proc.stderr
