@@ -5,7 +5,8 @@
 # where this machine has it, else from its snapshot in runs/unfinished/ (rendering the data
 # first where it is missing), else it renders the data and starts. It stops MINUTES after the
 # script started (default 150) with a checkpoint; SNAPSHOT=1 then writes its snapshot into
-# runs/unfinished/ (at most once per two hours of training: commit it with its README line).
+# runs/unfinished/ (kept where the one there is less than two hours of training behind; commit
+# it with its README line).
 # Learning-curve points on the real images: experiments/lmo_checkpoint.sh ncf_long.
 #   LMO=path/to/lmo [SNAPSHOT=1] experiments/lmo_long.sh [MINUTES]
 set -euo pipefail
@@ -26,5 +27,5 @@ else
 fi
 if [ "${SNAPSHOT:-0}" = 1 ]; then
     mkdir -p "$(dirname "$snapshot")"
-    .venv/bin/ncf snapshot "$run" "$snapshot"
+    .venv/bin/ncf snapshot "$run" "$snapshot" --every-hours 2
 fi

@@ -303,12 +303,17 @@ def train_command(
 def snapshot_command(
     run: Annotated[Path, typer.Argument(help="Run folder of `ncf train`.", metavar="RUN")],
     file: Annotated[Path, typer.Argument(help="Snapshot file to write.", metavar="FILE")],
-) -> None:
+    every_hours: Annotated[float, typer.Option(
+        help="Keep FILE when it is a snapshot of this run less than this many hours of training "
+             "behind it (a tracked file's history stays small; 0: always write).",
+        metavar="HOURS")] = 0.0,
+) -> None:  # fmt: skip
     """Write one file that continues the run on another machine (weights, optimizer, random
     state, config, logs and its data's recipe and digests): `ncf train --from-snapshot`."""
     from ncf.app.training import snapshot
 
-    snapshot(run, file)
+    check_number("every_hours", every_hours)
+    snapshot(run, file, every_hours)
 
 
 @app.command("estimate")

@@ -92,12 +92,17 @@ def run_training(cfg: TrainConfig, resume: bool, stop: StopRequest) -> None:
                f"{cfg.out}" if last else f"nothing to do: {cfg.out} is at step {cfg.steps}")
 
 
-def snapshot(run: Path, file: Path) -> None:
-    """``ncf snapshot RUN FILE``."""
+def snapshot(run: Path, file: Path, every_hours: float = 0.0) -> None:
+    """``ncf snapshot RUN FILE [--every-hours H]``."""
     import shlex
 
-    from ncf.training.snapshot import write_snapshot
+    from ncf.training.snapshot import due, write_snapshot
 
+    hours = due(run, file, every_hours)
+    if hours is not None:
+        typer.echo(f"{file}: kept, {hours:.2f} h of training behind the run (written every "
+                   f"{every_hours:g} h)")  # fmt: skip
+        return
     written = write_snapshot(run, file)
     size = file.stat().st_size / 1e6
     command = shlex.join(["ncf", "train", "--from-snapshot", str(file), "--out", "DIR"])

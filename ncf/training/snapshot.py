@@ -34,7 +34,7 @@ from safetensors.torch import load_file, save_file
 
 from ncf.bop.files import atomic_path, write_text
 from ncf.errors import DataError
-from ncf.runs import CONFIG, STATE, Run, rows_up_to
+from ncf.runs import CONFIG, STATE, Run, first_training_change, rows_up_to
 from ncf.runs.state import TrainingState
 from ncf.training import data_recipe
 from ncf.training.data_recipe import SplitRecipe
@@ -87,6 +87,23 @@ def write_snapshot(run_dir: str | Path, file: str | Path) -> Snapshot:
     with atomic_path(Path(file)) as tmp:
         save_file(state.tensors(), str(tmp), metadata=metadata)
     return snapshot
+
+
+def due(run_dir: str | Path, file: str | Path, every_hours: float) -> float | None:
+    """None when ``file`` should be (re)written now; else the hours of training it is behind
+    the run in ``run_dir`` — when it is a snapshot of the same run (the same training settings
+    but those a resumed run may change) less than ``every_hours`` of training behind."""
+    file = Path(file)
+    if every_hours <= 0 or not file.is_file():
+        return None
+    try:
+        old = read_snapshot(file)
+    except DataError:
+        return None
+    run = Run.read(run_dir)
+    same = first_training_change(old.config["train"], run.train) is None
+    behind = (run.load_state().seconds - old.state.seconds) / 3600.0
+    return behind if same and 0 <= behind < every_hours else None
 
 
 def read_snapshot(file: str | Path) -> Snapshot:

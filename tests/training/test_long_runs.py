@@ -23,7 +23,7 @@ from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
 from ncf.training.loop import train
 from ncf.training.resume import stored_train_config
-from ncf.training.snapshot import read_snapshot, restore, write_snapshot
+from ncf.training.snapshot import due, read_snapshot, restore, write_snapshot
 from ncf.training.stopping import SIGTERM, TIME_LIMIT, StopRequest
 
 RENDER = SynthConfig(width=160, height=120, depth_range=(300.0, 500.0))
@@ -175,6 +175,21 @@ def test_a_snapshot_is_compact_and_holds_the_whole_state(rendered, straight, tmp
     bad.write_bytes(b"not a snapshot")
     with pytest.raises(DataError, match=r"bad\.safetensors: not a safetensors file"):
         read_snapshot(bad)
+
+
+def test_a_snapshot_is_replaced_only_after_the_hours_of_training_asked(rendered, tmp_path):
+    file = tmp_path / "s.safetensors"
+    train(recipe(rendered, tmp_path / "run"), stop=StopAt(7))
+    assert due(tmp_path / "run", file, 2.0) is None  # no file yet
+    write_snapshot(tmp_path / "run", file)
+    train(recipe(rendered, tmp_path / "run"), resume=True)
+    behind = due(tmp_path / "run", file, 2.0)
+    assert behind is not None and 0 < behind < 2.0  # kept: a few seconds of training behind
+    assert due(tmp_path / "run", file, behind / 2) is None  # older than asked: written again
+    assert due(tmp_path / "run", file, 0.0) is None  # always written
+    other = tmp_path / "other"
+    train(recipe(rendered, other, steps=8, lr=2e-3))
+    assert due(other, file, 2.0) is None  # another run's snapshot is replaced
 
 
 def test_signals_ask_once_and_a_second_ctrl_c_aborts():
