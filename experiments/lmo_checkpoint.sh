@@ -32,7 +32,7 @@ print(Run.read(sys.argv[1]).trained_steps())" "$run")
 }
 # score NAME BOX_OPTIONS...: the snapshot on the real images and on test_synth.
 score() {
-    local name=${method//-/}$1
+    local name=${method//[-_]/}$1
     shift
     estimate_and_evaluate "$out/snapshots/eval" "$lmo" test \
         "$out/snapshots/${name}_lmo-test.csv" --run "$pose_run" "$@"
