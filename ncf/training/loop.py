@@ -210,14 +210,18 @@ def train(
 def _train(cfg: TrainConfig, resume: bool, progress: Callable[[StepLog], None],
            preparing: Callable[[str, int, int], None],
            stop: StopRequest) -> list[StepLog]:  # fmt: skip
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    stored_step = checkpoint_step(cfg.out) or 0
+
     def prepare(what: str, done: int, total: int) -> None:
         preparing(what, done, total)
-        reason = stop.requested(checkpoint_step(cfg.out) or 0)
+        # Under DDP only the agreed check after a step stops: a process leaving its preparation
+        # alone would leave the others waiting for it.
+        reason = stop.requested(stored_step) if world == 1 else None
         if reason is not None:
             raise _StoppedWhilePreparing(reason)
 
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    rank = int(os.environ.get("RANK", "0"))
     device = resolve_device(cfg.device)
     cfg = dataclasses.replace(cfg, precision=resolve_precision(cfg.precision, device))
     if resume:
