@@ -291,7 +291,7 @@ def train_command(
     if from_snapshot is not None:
         if resume:
             raise arg.fail("--from-snapshot starts a new run folder: give it without --resume")
-        cfg = restore_snapshot(from_snapshot, options, given, models, stop)
+        cfg = restore_snapshot(from_snapshot, options, given, models)
         resume = True
     else:
         cfg = train_config(options, given, resume)

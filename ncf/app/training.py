@@ -49,8 +49,8 @@ def changed_fields(options: dict[str, Any], given: set[str], out: str) -> dict[s
     return {name: getattr(parsed, name) for name in fields}
 
 
-def restore_snapshot(file: Path, options: dict[str, Any], given: set[str], models: Path | None,
-                     stop: StopRequest) -> TrainConfig:  # fmt: skip
+def restore_snapshot(file: Path, options: dict[str, Any], given: set[str],
+                     models: Path | None) -> TrainConfig:  # fmt: skip
     """Restores the snapshot ``file`` into ``--out`` (rendering its data where it is missing,
     checking it against the snapshot's digests) and returns the config that trains on."""
     from ncf.training.resume import stored_train_config
