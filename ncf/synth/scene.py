@@ -14,7 +14,6 @@ seed per image makes the image reproducible on any worker.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from dataclasses import dataclass, field
 
@@ -25,7 +24,8 @@ import open3d as o3d
 from ncf.geometry.mesh import Mesh
 from ncf.geometry.transforms import axis_angle_to_matrix, random_rotation
 from ncf.render.raycast import Light, Render, SceneObject, floor_square, render
-from ncf.synth.textures import PhotoPool, background, procedural, random_color, value_noise
+from ncf.synth.sensor import sensor
+from ncf.synth.textures import PhotoPool, background, procedural, random_color
 
 #: The LM / LM-O camera (640 × 480).
 LM_K = np.array([[572.4114, 0.0, 325.2611], [0.0, 573.57043, 242.04899], [0.0, 0.0, 1.0]])
@@ -94,6 +94,7 @@ class View:
         K: (3, 3) intrinsics of this image.
         annotated: the placed dataset models, in the order of scene_gt.
         instance: (H, W) int32 index into the view's objects (annotated first), −1 background.
+        table: the plane the objects stand on, camera frame, for the tabletop composition.
     """
 
     rgb: np.ndarray
@@ -101,6 +102,7 @@ class View:
     K: np.ndarray
     annotated: list[Placed]
     instance: np.ndarray
+    table: Table | None = None
 
 
 def scaled_K(config: SynthConfig) -> np.ndarray:
@@ -345,7 +347,7 @@ def _in_view(t: np.ndarray, K: np.ndarray, config: SynthConfig) -> bool:
     )
 
 
-def _table_object(
+def table_object(
     rng: np.random.Generator, config: SynthConfig, table: Table, photos: PhotoPool | None
 ) -> SceneObject:
     """The table as a large textured square."""
@@ -396,7 +398,7 @@ def generate_view(
     objects = [p.scene_object for p in annotated] + [
         p.scene_object for p in placed if p.obj_id is None
     ]
-    floor = _table_object(rng, config, table, photos) if table is not None else None
+    floor = table_object(rng, config, table, photos) if table is not None else None
     centre = np.mean([p.scene_object.cam_t_obj for p in placed], axis=0) if placed else np.zeros(3)
     # A table usually fills the view: make the background only when some of it shows.
     back = None
@@ -419,40 +421,5 @@ def generate_view(
     if back is None and empty.any():
         back = background(rng, config.height, config.width, photos, config.photo_share)
         rgb[empty] = back[empty]
-    rgb = _sensor(rng, config, rgb)
+    rgb = sensor(rng, config, rgb)
     return View(rgb=rgb, depth=result.depth, K=K, annotated=annotated, instance=result.instance)
-
-
-def _sensor(rng: np.random.Generator, config: SynthConfig, rgb: np.ndarray) -> np.ndarray:
-    """Blur, per-channel gain, vignetting-free Gaussian + low-frequency noise, 8-bit rounding."""
-    image = rgb.astype(np.float32)
-    if rng.random() < config.blur_share:
-        image = cv2.GaussianBlur(image, (0, 0), rng.uniform(0.4, 1.2))
-    image *= np.clip(1.0 + rng.normal(0.0, 0.04, 3), 0.85, 1.15).astype(np.float32)
-    sigma = rng.uniform(*config.noise_sigma)
-    if sigma > 0:
-        h, w = image.shape[:2]
-        image += np.float32(sigma) * _noise_crop(rng, h, w)
-        image += (sigma * 2.0 * (value_noise(rng, h, w, octaves=2) - 0.5))[..., None]
-    return np.clip(image + 0.5, 0, 255).astype(np.uint8)
-
-
-@functools.cache
-def _noise_tile() -> np.ndarray:
-    """A fixed (1024, 1024, 3) tile of standard Gaussian noise, made once per process."""
-    return np.random.default_rng(20220101).standard_normal((1024, 1024, 3), dtype=np.float32)
-
-
-def _noise_crop(rng: np.random.Generator, height: int, width: int) -> np.ndarray:
-    """(H, W, 3) standard Gaussian noise: a random crop of the tile, flipped and channel-shuffled
-    at random (drawing fresh noise for every image costs more than the rest of the sensor)."""
-    tile = _noise_tile()
-    if height > tile.shape[0] or width > tile.shape[1]:
-        return rng.standard_normal((height, width, 3), dtype=np.float32)
-    y, x = rng.integers(0, tile.shape[0] - height + 1), rng.integers(0, tile.shape[1] - width + 1)
-    crop = tile[y : y + height, x : x + width]
-    if rng.random() < 0.5:
-        crop = crop[::-1]
-    if rng.random() < 0.5:
-        crop = crop[:, ::-1]
-    return crop[..., rng.permutation(3)]

@@ -40,6 +40,7 @@ from ncf.geometry.mesh import Mesh, bounding_box, diameter, resample_uniform
 from ncf.render.visibility import instance_visibility
 from ncf.synth.objects import builtin_objects, write_models
 from ncf.synth.scene import SynthConfig, distractor_pool, generate_view, scaled_K
+from ncf.synth.tabletop import TabletopConfig, compose_view
 from ncf.synth.textures import PhotoPool, default_photo_paths, photo_paths
 
 
@@ -66,17 +67,26 @@ class SynthJob:
     """mm per stored depth unit."""
     backgrounds: Path | None = None
     """Folder of photos for background crops (default: scikit-image's sample photos)."""
+    composition: Literal["scatter", "tabletop"] = "scatter"
+    """How a scene is built: objects scattered in the frustum before a background or on a
+    table (scatter), or set down in clutter on a table like BOP's real test scenes (tabletop,
+    docs/usage.md, "The tabletop composition")."""
+    tabletop: TabletopConfig = dataclasses.field(default_factory=TabletopConfig)
 
     def settings(self) -> dict:
         """The JSON-able settings a resumed run must match."""
         cfg = dataclasses.asdict(self.config)
         cfg["K"] = np.asarray(cfg["K"]).tolist()
-        return {
+        out = {
             "split": self.split, "num_images": self.num_images, "obj_ids": self.obj_ids,
             "seed": self.seed, "scene_size": self.scene_size, "rgb_format": self.rgb_format,
             "depth_scale": self.depth_scale, "config": cfg,
             "backgrounds": None if self.backgrounds is None else str(self.backgrounds),
         }  # fmt: skip
+        if self.composition != "scatter":  # splits of earlier versions keep their settings
+            out["composition"] = self.composition
+            out["tabletop"] = dataclasses.asdict(self.tabletop)
+        return out
 
 
 def load_source_models(models_dir: Path | None) -> tuple[dict[int, Mesh], dict[int, bop.ModelInfo]]:
@@ -339,14 +349,12 @@ def _render_one(item: tuple[int, int]) -> tuple[int, tuple]:
     job: SynthJob = _WORKER["job"]
     if scene_id not in _WORKER["pools"]:
         _WORKER["pools"] = {scene_id: distractor_pool(_rng(job, scene_id, 1 << 30))}
-    view = generate_view(
-        _rng(job, scene_id, im_id),
-        job.config,
-        _WORKER["models"],
-        _WORKER["targets"],
-        _WORKER["pools"][scene_id],
-        _WORKER["photos"],
-    )
+    scene = (_WORKER["models"], _WORKER["targets"], _WORKER["pools"][scene_id], _WORKER["photos"])
+    rng = _rng(job, scene_id, im_id)
+    if job.composition == "tabletop":
+        view = compose_view(rng, job.config, job.tabletop, *scene)
+    else:
+        view = generate_view(rng, job.config, *scene)
     cfg = job.config
     scene_dir = Path(job.out) / job.split / f"{scene_id:06d}"
     images.write_rgb(scene_dir / "rgb" / f"{im_id:06d}.{job.rgb_format}", view.rgb)

@@ -130,6 +130,7 @@ def regenerate(recipe: SplitRecipe, dataset: Path, models: Path | None, workers:
 def synth_job(out: Path, settings: dict[str, Any]):
     """The ``SynthJob`` that a split's synth_config.json entry records (its inverse)."""
     from ncf.synth.scene import SynthConfig
+    from ncf.synth.tabletop import TabletopConfig
     from ncf.synth.writer import SynthJob
 
     config = {
@@ -140,6 +141,8 @@ def synth_job(out: Path, settings: dict[str, Any]):
     job = {key: _tuples(value) for key, value in settings.items() if key in fields}
     if job.get("backgrounds") is not None:
         job["backgrounds"] = Path(job["backgrounds"])
+    if "tabletop" in job:
+        job["tabletop"] = TabletopConfig(**{k: _tuples(v) for k, v in job["tabletop"].items()})
     return SynthJob(out=Path(out), config=SynthConfig(**config), **job)
 
 
