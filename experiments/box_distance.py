@@ -2,7 +2,7 @@
 
 For every instance of a split (visible ≥ 10 %), the distance implied by its GT box (the whole
 silhouette's, bbox_obj, and the visible part's, bbox_visib) with the run's box ratio
-(``ncf.inference.zoom.box_distance``), against the true distance of the bounding sphere's centre;
+(``ncf.methods.zoom.box_distance``), against the true distance of the bounding sphere's centre;
 and the box centre's offset from the projected sphere centre in object radii (the zoom's
 lateral error). Prints the median and 90th percentile of the relative distance error and of the
 centre offset per object; the training jitter (±10 % distance, ±0.15 r centre) should cover
@@ -21,7 +21,7 @@ import numpy as np
 from ncf.datasets.examples import InstanceSet
 from ncf.geometry.camera import project
 from ncf.geometry.mesh import bounding_sphere
-from ncf.inference.zoom import box_distance
+from ncf.methods.zoom import box_distance
 from ncf.runs import Run
 
 

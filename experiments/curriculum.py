@@ -26,7 +26,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from ncf.app.demo import DemoRecipe, recipe_ncf_run
+from ncf.app.demo_training import DemoRecipe, recipe_ncf_run
 from ncf.config import TrainConfig
 from ncf.errors import DataError
 from ncf.runs import append_csv, read_csv

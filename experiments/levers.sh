@@ -27,9 +27,8 @@ for name in "$@"; do
     esac
     steps=$(( views / batch ))
     every=$(( 10000 / batch ))
-    .venv/bin/ncf train --dataset "$data" --split "$split" --obj-ids "$objects" \
-        --out "outputs/levers/$name" --preset "$preset" --optimizer adam --lr 1e-3 \
-        --precision auto --batch-size "$batch" --steps "$steps" --roll-deg 180 \
-        --val-split val_zoom --val-every "$every" --val-examples 48 --val-poses 48 \
-        --checkpoint-every "$every" --log-every 50 --resume "${extra[@]}"
+    .venv/bin/ncf train --recipe zoom-lever --dataset "$data" --split "$split" \
+        --obj-ids "$objects" --out "outputs/levers/$name" --preset "$preset" \
+        --batch-size "$batch" --steps "$steps" --val-split val_zoom --val-every "$every" \
+        --checkpoint-every "$every" --resume "${extra[@]}"
 done

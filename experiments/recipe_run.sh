@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One zoom-mode run with the demo's pose recipe (DemoRecipe in ncf/app/demo.py) on the demo data,
+# One zoom-mode run with the demo's pose recipe (`ncf train --recipe demo-pose`) on the demo data,
 # any method and objects, extra `ncf train` options last (they override the recipe's); resumable:
 # rerun to go on, or with a larger STEPS to train longer. One core (OMP_NUM_THREADS=1).
 #   experiments/recipe_run.sh pebble_ncf ncf 1 20000                  # the shipped NCF
@@ -13,9 +13,7 @@ name=$1 method=$2 objects=$3 steps=$4
 shift 4
 experiments/demo_data.sh > /dev/null
 mkdir -p outputs/final
-OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} .venv/bin/ncf train --method "$method" \
+OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} .venv/bin/ncf train --recipe demo-pose --method "$method" \
     --dataset outputs/demo_training/data --split train_big --obj-ids "$objects" \
-    --out "outputs/final/$name" --preset zoom --optimizer adam --lr 1e-3 --schedule cosine \
-    --warmup-steps 500 --precision auto --batch-size 16 --steps "$steps" --roll-deg 180 \
-    --jitter-scale 0.25 --val-split val_zoom --val-every 1250 --val-examples 48 --val-poses 48 \
-    --checkpoint-every 625 --log-every 50 --resume "$@" >> "outputs/final/$name.log" 2>&1
+    --out "outputs/final/$name" --steps "$steps" --val-split val_zoom --resume "$@" \
+    >> "outputs/final/$name.log" 2>&1

@@ -23,7 +23,7 @@ ncf=outputs/levers/ruler_ncf_near-large-seed1
 mkdir -p outputs/levers
 experiments/demo_data.sh > /dev/null
 echo "1/3 NCF: $ncf (log $ncf.log)"
-.venv/bin/python experiments/near_head.py ruler_ncf --weight 0.1 "${network[@]}" --seed 1 \
+.venv/bin/python experiments/near_head.py ruler_ncf --near-weight 0.1 "${network[@]}" --seed 1 \
     --out "$ncf" >> "$ncf.log" 2>&1
 experiments/run_draws.sh "$ncf" 4 | tail -1
 experiments/run_draws.sh "$ncf" 4 "--ray-band 2" | tail -1

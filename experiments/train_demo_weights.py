@@ -1,5 +1,6 @@
-"""Trains the demo's models with the recipe (``DemoRecipe`` in ``ncf/app/demo.py``: one zoom-mode
-run per pose method and built-in object — ``pebble_ncf``, ``pebble_bl-full``, ``pebble_bl-visib``,
+"""Trains the demo's models with their recipes (``DemoRecipe`` in ``ncf/app/demo_training.py``
+names the recipe of each run, ``ncf/training/recipes.py`` holds them: one zoom-mode run per pose
+method and built-in object — ``pebble_ncf``, ``pebble_bl-full``, ``pebble_bl-visib``,
 ``box_ncf``, ... with the same budget — and the detector of the four objects) into
 outputs/final/, and copies the finished ones into ncf/weights/, whose weights it stores in float16
 (half the bytes; each weight rounded to 11 significant bits) and whose runs share one models
@@ -23,7 +24,7 @@ import argparse
 import shutil
 from pathlib import Path
 
-from ncf.app.demo import train_models, training_configs
+from ncf.app.demo_training import train_models, training_configs
 from ncf.runs import Run, is_run_folder, store_weights_in_float16
 
 DATA = Path("outputs/demo_training/data")

@@ -17,6 +17,7 @@ is imported on first use, so ``import ncf`` stays fast). Units are mm, poses ``c
   :class:`GtDetections` or :class:`FileDetections`); :func:`evaluate` scores it as bop_toolkit
   does, :func:`evaluate_to_folder` as ``ncf evaluate`` (files and all).
 - Training: :func:`train` runs (or resumes) one :class:`TrainConfig`, as ``ncf train``;
+  :func:`recipe` gives a named recipe's (``ncf train --recipe NAME``);
   :class:`InferenceConfig` holds the test-time knobs.
 - Bad input raises :class:`DataError` (one line naming the file and field).
 
@@ -48,8 +49,10 @@ True
 >>> 0.0 <= scores["bop19_average_recall"] <= 1.0
 True
 
-Training from a config (two steps of the smallest zoom network here; the shipped recipe is
-``DemoRecipe().pose``), and the run loads as any other:
+Training from a config (two steps of the smallest zoom network here; the shipped runs' recipes
+are named in :data:`ncf.training.recipes.RECIPES`, e.g. ``ncf.recipe("demo-ncf").config(dataset=...,
+split=..., obj_ids=..., out=...)``, as ``ncf train --recipe demo-ncf``), and the run loads as any
+other:
 
 >>> cfg = ncf.TrainConfig(str(data), "test", (1, 2, 3, 4), str(data.parent / "run"),
 ...                       preset="zoom-tiny", steps=2, batch_size=2, val_poses=0)
@@ -70,7 +73,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     "BopDataset": "ncf.bop",
     "DataError": "ncf.errors",
-    "DemoRecipe": "ncf.app.demo",
+    "DemoRecipe": "ncf.app.demo_training",
     "FileDetections": "ncf.inference.detections",
     "GtDetections": "ncf.inference.detections",
     "InferenceConfig": "ncf.config",
@@ -80,12 +83,13 @@ _EXPORTS = {
     "SynthConfig": "ncf.synth.scene",
     "SynthJob": "ncf.synth.writer",
     "TrainConfig": "ncf.config",
-    "WEIGHTS": "ncf.app.demo",
+    "WEIGHTS": "ncf.app.demo_training",
     "estimate_split": "ncf.inference.split",
     "evaluate": "ncf.eval.evaluate",
     "evaluate_to_folder": "ncf.eval.evaluate",
     "load_estimator": "ncf.methods.registry",
     "load_runs": "ncf.app.commands",
+    "recipe": "ncf.training.recipes",
     "synthesize": "ncf.synth.writer",
     "train": "ncf.training.loop",
 }

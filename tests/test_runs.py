@@ -209,7 +209,7 @@ def test_a_models_folder_that_is_not_a_relative_path_is_refused(tiny_run, tmp_pa
 def test_a_training_change_is_found_and_a_setting_an_older_run_lacks_counts_as_its_default():
     import dataclasses
 
-    from ncf.config import TrainConfig
+    from ncf.config import LossConfig, TrainConfig
     from ncf.runs import first_training_change
 
     cfg = TrainConfig(dataset="d", split="train", obj_ids=(1,), out="r", preset="zoom")
@@ -217,12 +217,16 @@ def test_a_training_change_is_found_and_a_setting_an_older_run_lacks_counts_as_i
     assert first_training_change(stored, dataclasses.asdict(cfg)) is None
     more = dataclasses.replace(cfg, steps=5_000, out="elsewhere", precision="bf16")
     assert first_training_change(stored, dataclasses.asdict(more)) is None  # resumable
-    headed = dataclasses.asdict(dataclasses.replace(cfg, near_weight=0.1))
-    assert first_training_change(stored, headed) == ("near_weight", 0.0, 0.1)
-    older = {k: v for k, v in stored.items() if k != "near_weight"}  # before the head existed
+    headed = dataclasses.asdict(dataclasses.replace(cfg, loss=LossConfig(near_weight=0.1)))
+    assert first_training_change(stored, headed) == ("loss.near_weight", 0.0, 0.1)
+    older = {k: v for k, v in stored.items() if k != "loss"}  # before the head existed
     older["zoom_samples"] = {k: v for k, v in stored["zoom_samples"].items() if k != "along_rays"}
     assert first_training_change(older, dataclasses.asdict(cfg)) is None
-    assert first_training_change(older, headed) == ("near_weight", 0.0, 0.1)
+    assert first_training_change(older, headed) == ("loss.near_weight", 0.0, 0.1)
+    # a run from before TrainConfig.loss kept the head's λ_n and δ in the training config
+    flat = older | {"near_weight": 0.1, "near_delta": None}
+    assert first_training_change(flat, headed) is None
+    assert first_training_change(flat, dataclasses.asdict(cfg)) == ("loss.near_weight", 0.1, 0.0)
     rays = dataclasses.replace(cfg, zoom_samples=dataclasses.replace(cfg.zoom_samples,
                                                                      along_rays=4_000))
     assert first_training_change(older, dataclasses.asdict(rays)) == (

@@ -47,5 +47,5 @@ def test_every_shipped_ncf_run_carries_its_objects_ray_band():
 
     recipe = DemoRecipe()
     for run in find_runs(WEIGHTS)["ncf"]:
-        band = recipe.object_training(run.obj_ids[0]).ncf_ray_band
+        band = recipe.ray_band(run.obj_ids[0])
         assert run.model.zoom.ray_band == band, run.path.name

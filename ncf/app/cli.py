@@ -6,6 +6,7 @@ Bad input gives one line on stderr naming the file or option and the field, and 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -15,10 +16,11 @@ import typer
 from typer import rich_utils
 
 from ncf.app import arguments as arg
-from ncf.app.options import build, check_number, config_options, with_options
+from ncf.app.options import build, check_number, config_options, given_fields, with_options
 from ncf.app.progress import Progress
 from ncf.app.training import REQUIRED
-from ncf.config import Device, InferenceConfig, TrainConfig
+from ncf.config import Device, InferenceConfig, TrainConfig, ZoomConfig
+from ncf.config.bounds import POSITIVE, bounds_of
 from ncf.synth.scene import SynthConfig
 from ncf.synth.writer import SynthJob
 
@@ -221,26 +223,24 @@ def info_command(
         raise arg.fail(f"--preset: {error.args[0]}") from None
 
 
+ZOOM_TEST_TIME = config_options(ZoomConfig, prefix="zoom__", overrides=True, only=frozenset(
+    f.name for f in dataclasses.fields(ZoomConfig) if f.metadata.get("test_time")))
+"""``--zoom-depth-extent``, ``--zoom-cells``, ``--ray-band``: a zoom-mode run's test-time
+settings (None: the run's)."""
+
+
 @app.command("defaults")
 @arg.reports_bad_input
+@with_options(ZOOM_TEST_TIME)
 def defaults_command(
     run: Annotated[Path, typer.Argument(help="A zoom-mode run folder.", metavar="RUN")],
-    ray_band: Annotated[float | None, typer.Option(
-        help="NCF: the ray band B, query voxels (0: none, the paper's).")] = None,
-    zoom_cells: Annotated[int | None, typer.Option(
-        help="Query voxel edge = the object's diameter / this.")] = None,
-    zoom_depth_extent: Annotated[float | None, typer.Option(
-        help="Query at the zoom's distance ± this many radii.")] = None,
+    **options,
 ) -> None:  # fmt: skip
     """Print a run's test-time defaults, or store others chosen on a tuning split (every
     command that loads the run uses them; an `ncf estimate` option still overrides them)."""
     from ncf.runs import Run
 
-    changes = {"ray_band": ray_band, "cells": zoom_cells, "depth_extent": zoom_depth_extent}
-    changes = {name: value for name, value in changes.items() if value is not None}
-    for name, value in changes.items():
-        option = {"cells": "zoom_cells", "depth_extent": "zoom_depth_extent"}.get(name, name)
-        check_number(option, value)
+    changes = given_fields(ZoomConfig, options, "zoom__")
     loaded = Run.read(run)
     try:
         loaded = loaded.with_test_defaults(**changes) if changes else loaded
@@ -256,9 +256,13 @@ def defaults_command(
 
 @app.command("train")
 @arg.reports_bad_input
-@with_options(config_options(TrainConfig, not_required=REQUIRED))
+@with_options(config_options(TrainConfig, not_required=(*REQUIRED, "out")))
 def train_command(
     ctx: typer.Context,
+    recipe: Annotated[str | None, typer.Option(
+        help="Start from this named recipe (ncf.training.recipes; the options given change "
+             "it); 'list' prints the recipes and exits.", metavar="NAME|list")
+    ] = None,
     resume: Annotated[bool, typer.Option(
         help="Continue the run in --out from its last checkpoint (its stored settings, unless "
              "--dataset is given; options given change what a resumed run may change).")
@@ -284,17 +288,26 @@ def train_command(
     from ncf.app.training import restore_snapshot, run_training, train_config
     from ncf.training.stopping import StopRequest
 
+    if recipe == "list":
+        from ncf.training.recipes import describe
+
+        typer.echo(describe())
+        return
+    if options.get("out") is None:
+        raise arg.fail("--out is required (the run folder)")
+
     if time_limit is not None:
-        check_number("time_limit", time_limit)
+        check_number(time_limit, "--time-limit", POSITIVE)
     stop = StopRequest(None if time_limit is None else time_limit * 60.0)
     given = {name for name in options if arg.given(ctx, name)}
     if from_snapshot is not None:
-        if resume:
-            raise arg.fail("--from-snapshot starts a new run folder: give it without --resume")
+        if resume or recipe is not None:
+            raise arg.fail("--from-snapshot continues its own run: give it without --resume "
+                           "or --recipe")
         cfg = restore_snapshot(from_snapshot, options, given, models)
         resume = True
     else:
-        cfg = train_config(options, given, resume)
+        cfg = train_config(options, given, resume, recipe)
     run_training(cfg, resume, stop)
 
 
@@ -312,13 +325,13 @@ def snapshot_command(
     state, config, logs and its data's recipe and digests): `ncf train --from-snapshot`."""
     from ncf.app.training import snapshot
 
-    check_number("every_hours", every_hours)
+    check_number(every_hours, "--every-hours")
     snapshot(run, file, every_hours)
 
 
 @app.command("estimate")
 @arg.reports_bad_input
-@with_options(config_options(InferenceConfig))
+@with_options(config_options(InferenceConfig), ZOOM_TEST_TIME)
 def estimate_command(
     run: arg.Runs,
     dataset: arg.DatasetOption = None,
@@ -341,7 +354,8 @@ def estimate_command(
     """Estimate poses: every target of a BOP split (→ results CSV) or one image (→ JSON)."""
     from ncf.app import commands
 
-    estimators, detector = commands.load_runs(run, device, build(InferenceConfig, options))
+    zoom = given_fields(ZoomConfig, options, "zoom__")
+    estimators, detector = commands.load_runs(run, device, build(InferenceConfig, options), zoom)
     near_far = arg.depth_range(depth_range)
     if image is not None:
         if dataset is not None or K is None or json_out is None:
@@ -379,7 +393,7 @@ def detect_command(
     if (dataset is None) == (image is None):
         raise arg.fail("give --dataset (a split) or --image")
     if threshold is not None:
-        check_number("detection_threshold", threshold, "--threshold")
+        check_number(threshold, "--threshold", bounds_of(InferenceConfig, "detection_threshold"))
     config = InferenceConfig(detection_threshold=threshold)
     with Progress("detect", "image") as bar:
         count, images = commands.detect(run, out, dataset, split, image, device, bar.update,

@@ -22,14 +22,16 @@ from ncf.methods.registry import load_estimator
 
 
 def load_runs(
-    runs: list[Path], device: str = "auto", config: InferenceConfig | None = None
+    runs: list[Path], device: str = "auto", config: InferenceConfig | None = None,
+    zoom: dict[str, float] | None = None,
 ) -> tuple[dict[int, PoseEstimator], TrainedDetector | None]:
     """(obj_id → the pose estimator of the run that knows it, the detector among the runs or
-    None); DataError when two runs know one object or two are detectors."""
+    None); DataError when two runs know one object or two are detectors. ``zoom``: test-time
+    zoom settings in place of the runs' (:func:`ncf.methods.registry.load_estimator`)."""
     estimators: dict[int, PoseEstimator] = {}
     detector = None
     for path in runs:
-        estimator = load_estimator(path, device=device, config=config)
+        estimator = load_estimator(path, device=device, config=config, zoom=zoom)
         if isinstance(estimator, TrainedDetector):
             if detector is not None:
                 raise DataError(path, None, "a second detector run")

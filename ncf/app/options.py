@@ -5,7 +5,7 @@ help text is declared once (in :mod:`ncf.config`).
 4`` with a docstring line below it becomes ``--batch-size`` with that help and default; a
 ``Literal`` becomes a choice that ``--help`` lists; a ``tuple[int, ...]`` a comma-separated list.
 :func:`build` turns the parsed values back into the dataclass, refusing non-finite or
-out-of-range numbers with one line naming the option.
+out-of-range numbers (the bounds in the field's metadata) with one line naming the option.
 """
 
 from __future__ import annotations
@@ -23,28 +23,17 @@ from typing import Annotated, Any, Literal, get_args, get_origin
 
 import typer
 
+from ncf.config.bounds import NON_NEGATIVE, POSITIVE, Bounds
 from ncf.errors import DataError
 
-#: Numeric fields must be finite and ≥ 0 (counts, sizes, lengths, angles) unless listed in
-#: SIGNED; these must be > 0, and these at least a given value.
-SIGNED: set[str] = set()
-MINIMUM: dict[str, float] = {
-    "steps": 1, "batch_size": 1, "checkpoint_every": 1, "log_every": 1, "workers": 0,
-    "val_every": 1, "val_examples": 0, "val_poses": 0, "warmup_steps": 0, "roll_deg": 0,
-    "jitter_shift": 0, "jitter_scale": 0, "levels": 0, "iterations": 1, "chunk": 1,
-    "min_inliers": 3, "seed": 0,
+SYNTH_BOUNDS: dict[str, Bounds] = {
+    "num_images": POSITIVE, "scene_size": POSITIVE, "width": POSITIVE, "height": POSITIVE,
+    "supersample": POSITIVE, "depth_scale": POSITIVE, "occluded_share": Bounds(high=1.0),
+    "partial_view_share": Bounds(high=1.0), "ground_plane_share": Bounds(high=1.0),
+    "photo_share": Bounds(high=1.0), "blur_share": Bounds(high=1.0),
 }  # fmt: skip
-POSITIVE = {"lr", "step_mm", "threshold_mm", "threshold_px", "epochs", "per_view", "ball_radius",
-            "num_images", "scene_size", "width", "height", "supersample", "depth_scale",
-            "size", "fill", "cells", "depth_extent", "focal", "zoom_cells",
-            "zoom_depth_extent", "near_delta", "time_limit"}  # fmt: skip
-MAXIMUM: dict[str, float] = {
-    "roll_deg": 180.0, "levels": 4, "jitter_scale": 0.9, "occluded_share": 1.0,
-    "partial_view_share": 1.0, "ground_plane_share": 1.0, "photo_share": 1.0, "blur_share": 1.0,
-    "fill": 1.0, "detection_threshold": 1.0,
-}  # fmt: skip
-OPEN_UNIT = {"confidence", "near_probability"}
-"""Fields that must lie strictly between 0 and 1."""
+"""The bounds of ncf.synth's config fields, which declare none in their metadata yet (every
+other config's field does: :mod:`ncf.config.bounds`)."""
 
 METAVARS = {int: "INTEGER", float: "NUMBER", str: "TEXT"}
 ALIASES = {"obj_ids": ("--obj-id",)}
@@ -84,19 +73,31 @@ NESTED = "__"
 ``--samples-inside``."""
 
 
+def field_bounds(f: dataclasses.Field) -> Bounds:
+    """The valid range of a config field: its metadata's, else :data:`SYNTH_BOUNDS`'."""
+    return f.metadata.get("bounds") or SYNTH_BOUNDS.get(f.name, NON_NEGATIVE)
+
+
+def field_flag(f: dataclasses.Field, prefix: str = "") -> str:
+    """The option of a config field: its metadata's ``flag``, else ``--prefix-field-name``."""
+    return f.metadata.get("flag") or _option(prefix + f.name)
+
+
 def config_options(cls: type, skip: tuple[str, ...] = (), prefix: str = "",
                    defaults: Any = None, not_required: tuple[str, ...] = (),
+                   only: frozenset[str] | None = None, overrides: bool = False,
                    ) -> list[inspect.Parameter]:  # fmt: skip
     """Keyword parameters (typer options) for the fields of dataclass ``cls`` (nested config
-    dataclasses too, their options prefixed by the field's name). The fields in
-    ``not_required`` have no default but are optional options (None when not given): the
-    command finds them elsewhere, e.g. in a run it resumes."""
+    dataclasses too, their options prefixed by the field's name), or its fields in ``only``.
+    The fields in ``not_required`` have no default but are optional options (None when not
+    given): the command finds them elsewhere, e.g. in a run it resumes. With ``overrides``
+    every option is None when not given: it changes a stored config (:func:`given_fields`)."""
     hints = typing.get_type_hints(cls)
     docs = field_docs(cls)
     params = []
     for f in dataclasses.fields(cls):
         kind, optional = _plain(hints[f.name])
-        if f.name in skip:
+        if f.name in skip or (only is not None and f.name not in only):
             continue
         if dataclasses.is_dataclass(kind):
             inner = kind() if defaults is None else getattr(defaults, f.name)
@@ -109,6 +110,8 @@ def config_options(cls: type, skip: tuple[str, ...] = (), prefix: str = "",
             required, default, optional = False, None, True
         if defaults is not None:
             required, default = False, getattr(defaults, f.name)
+        if overrides:
+            required, default, optional = False, None, True
         help_text = docs.get(f.name, "")
         if get_origin(kind) is Literal:
             annotation, metavar = kind, "|".join(get_args(kind))
@@ -126,7 +129,7 @@ def config_options(cls: type, skip: tuple[str, ...] = (), prefix: str = "",
             continue
         if optional:
             annotation = annotation | None
-        flag = _option(name)
+        flag = field_flag(f, prefix)
         if kind is bool:  # --augment / --no-augment: a default of True must be switchable off
             flag = f"{flag}/--no-{flag[2:]}"
         option = typer.Option(flag, *ALIASES.get(name, ()), help=help_text,
@@ -172,24 +175,14 @@ def _option(name: str) -> str:
     return "--" + name.replace(NESTED, "-").replace("_", "-")
 
 
-def check_number(name: str, value: float, option: str | None = None) -> None:
-    """DataError naming ``option`` (default ``--name``) when ``value`` is not finite or out of
-    the range of the field ``name``."""
-    option = option or _option(name)
+def check_number(value: float, option: str, bounds: Bounds = NON_NEGATIVE) -> None:
+    """DataError naming ``option`` when ``value`` is a number that is not finite or out of
+    ``bounds``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return
-    if not math.isfinite(value):
-        raise DataError(option, None, f"must be a finite number, got {value}")
-    if name in POSITIVE and value <= 0:
-        raise DataError(option, None, f"must be > 0, got {value:g}")
-    if name in MINIMUM and value < MINIMUM[name]:
-        raise DataError(option, None, f"must be ≥ {MINIMUM[name]:g}, got {value:g}")
-    if name not in SIGNED and value < 0:
-        raise DataError(option, None, f"must be ≥ 0, got {value:g}")
-    if name in MAXIMUM and value > MAXIMUM[name]:
-        raise DataError(option, None, f"must be ≤ {MAXIMUM[name]:g}, got {value:g}")
-    if name in OPEN_UNIT and not 0 < value < 1:
-        raise DataError(option, None, f"must lie in (0, 1), got {value:g}")
+    problem = bounds.problem(value)
+    if problem:
+        raise DataError(option, None, problem)
 
 
 def parse_ids(name: str, text: str) -> tuple[int, ...]:
@@ -224,9 +217,21 @@ def build(cls: type, values: dict[str, Any], prefix: str = "", **fixed: Any) -> 
         elif _is_pair(kind) and value is not None:
             value = parse_pair(prefix + f.name, value, kind)
         elif value is not None:
-            check_number(f.name, value, _option(prefix + f.name))
+            check_number(value, field_flag(f, prefix), field_bounds(f))
         kwargs[f.name] = value
     return cls(**kwargs)
+
+
+def given_fields(cls: type, values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """{field: value} of the options of :func:`config_options` (``overrides``) that were given,
+    each checked against its field's bounds."""
+    given = {}
+    for f in dataclasses.fields(cls):
+        value = values.get(prefix + f.name)
+        if value is not None:
+            check_number(value, field_flag(f, prefix), field_bounds(f))
+            given[f.name] = value
+    return given
 
 
 def _without_implicit_optional(hint: object) -> object:

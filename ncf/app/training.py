@@ -23,30 +23,47 @@ REQUIRED = ("dataset", "split", "obj_ids")
 """The training options a new run needs; a resumed run (or a snapshot) has them stored."""
 
 
-def train_config(options: dict[str, Any], given: set[str], resume: bool) -> TrainConfig:
-    """The run's config: from the options; or, resuming a run folder without ``--dataset``,
-    its stored config with the options ``given`` on the command line changed (only those a
-    resumed run may change)."""
+def train_config(options: dict[str, Any], given: set[str], resume: bool,
+                 recipe: str | None = None) -> TrainConfig:  # fmt: skip
+    """The run's config: from the options (on top of the named ``recipe``'s settings: an option
+    given on the command line changes the recipe, a default does not); or, resuming a run
+    folder without ``--dataset``, its stored config with the options ``given`` changed (only
+    those a resumed run may change)."""
     from ncf.runs import CONFIG
+    from ncf.training.recipes import recipe as named_recipe
+    from ncf.training.recipes import with_changes
     from ncf.training.resume import stored_train_config
 
     out = options["out"]
     if resume and options.get("dataset") is None and (Path(out) / CONFIG).is_file():
+        if recipe is not None:
+            raise arg.fail("--recipe starts a run: a stored run resumes with its own settings")
         return stored_train_config(out, **changed_fields(options, given, out))
     missing = [name for name in REQUIRED if options.get(name) is None]
     if missing:
         flag = "--" + missing[0].replace("_", "-")
         how = "(or --resume a run folder in --out, or --from-snapshot FILE)"
         raise arg.fail(f"{flag} is required for a new run {how}")
-    return build(TrainConfig, options)
+    if recipe is None:
+        return build(TrainConfig, options)
+    chosen = named_recipe(recipe)
+    changes = changed_fields(options, given | set(REQUIRED), out, nested=True)
+    return chosen.config(**with_changes(chosen.settings, changes), out=out)
 
 
-def changed_fields(options: dict[str, Any], given: set[str], out: str) -> dict[str, Any]:
-    """{TrainConfig field: value} of the options given on the command line, parsed."""
+def changed_fields(options: dict[str, Any], given: set[str], out: str,
+                   nested: bool = False) -> dict[str, Any]:  # fmt: skip
+    """{TrainConfig field: value} of the options given on the command line, parsed; with
+    ``nested``, a nested config's as {its field: value} of the options given."""
     parsed = build(TrainConfig, {k: v for k, v in options.items() if k in given},
                    dataset="", split="", obj_ids=(), out=out)  # fmt: skip
     fields = {name.split("__")[0] for name in given} - {"out"}
-    return {name: getattr(parsed, name) for name in fields}
+    changes = {name: getattr(parsed, name) for name in fields}
+    if nested:
+        for name in fields & {key.split("__")[0] for key in given if "__" in key}:
+            inner = {key.split("__", 1)[1] for key in given if key.startswith(f"{name}__")}
+            changes[name] = {key: getattr(changes[name], key) for key in inner}
+    return changes
 
 
 def restore_snapshot(file: Path, options: dict[str, Any], given: set[str],

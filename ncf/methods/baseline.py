@@ -30,8 +30,8 @@ from ncf.inference.estimate import (
     sequential_fits,
     with_timings,
 )
-from ncf.inference.zoom import ZoomPlanner, through_zooms
 from ncf.methods.base import ErrorsOf, NetworkEstimator, Targets, autocast, coordinate_error
+from ncf.methods.zoom import ZoomPlanner, through_zooms
 from ncf.models.baseline import Baseline, baseline_loss
 from ncf.models.hourglass import image_tensor
 from ncf.models.losses import LossTerms
@@ -186,8 +186,7 @@ class ZoomBaselineEstimator(BaselineEstimator):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        c = self.config
-        self.planner = ZoomPlanner(self.run, self.cfg.zoom, c.zoom_depth_extent, c.zoom_cells)
+        self.planner = ZoomPlanner(self.run, self.cfg.zoom)
 
     def estimate_known(self, rgb: np.ndarray, K: np.ndarray, obj_id: int,
                        request: EstimateRequest) -> list[PoseEstimate]:  # fmt: skip

@@ -235,12 +235,18 @@ class NcfEstimator(NetworkEstimator):
     def fit(self, found: Correspondences, evaluations: int, max_instances: int, keep: bool
             ) -> list[PoseEstimate]:  # fmt: skip
         """Kabsch-RANSAC on 3D-3D correspondences, instance after instance."""
-        cfg = self.config
+        return kabsch_fits(self.config, found, evaluations, max_instances, keep)
 
-        def solve(which: np.ndarray, attempt: int):
-            result = kabsch_ransac(found.pts_obj[which], found.pts_cam[which], cfg.iterations,
-                                   cfg.threshold_mm, seed=cfg.seed + attempt,
-                                   confidence=cfg.confidence)  # fmt: skip
-            return result.has_pose, result.R, result.t, result.inliers
 
-        return sequential_fits(found, solve, 3, cfg.min_inliers, evaluations, max_instances, keep)
+def kabsch_fits(cfg: InferenceConfig, found: Correspondences, evaluations: int,
+                max_instances: int, keep: bool) -> list[PoseEstimate]:  # fmt: skip
+    """Kabsch-RANSAC (``cfg``'s hypotheses, τ and seed) on 3D-3D correspondences, instance after
+    instance (at most ``max_instances``); ``evaluations`` field evaluations were spent on them."""
+
+    def solve(which: np.ndarray, attempt: int):
+        result = kabsch_ransac(found.pts_obj[which], found.pts_cam[which], cfg.iterations,
+                               cfg.threshold_mm, seed=cfg.seed + attempt,
+                               confidence=cfg.confidence)  # fmt: skip
+        return result.has_pose, result.R, result.t, result.inliers
+
+    return sequential_fits(found, solve, 3, cfg.min_inliers, evaluations, max_instances, keep)

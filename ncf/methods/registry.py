@@ -54,10 +54,20 @@ def resolve_device(name: str) -> torch.device:
 
 
 def load_estimator(
-    path: str | Path, device: str = "auto", config: InferenceConfig | None = None
+    path: str | Path, device: str = "auto", config: InferenceConfig | None = None,
+    zoom: dict[str, float] | None = None,
 ) -> PoseEstimator:
-    """The pose estimator of any run folder (any method, either mode); nothing is unpickled."""
+    """The pose estimator of any run folder (any method, either mode); nothing is unpickled.
+
+    Args:
+        zoom: test-time zoom settings (ZoomConfig's ``test_time`` fields: depth_extent, cells,
+            ray_band) in place of the run's, for this estimator only; a full-image run ignores
+            them, and a run that is not NCF's the ray band. ValueError for one out of bounds.
+    """
     run = Run.read(path)
+    if zoom and run.model.zoom is not None:
+        run = run.with_test_time(**{name: value for name, value in zoom.items()
+                                    if name != "ray_band" or run.method == "ncf"})  # fmt: skip
     method = method_of(run.method, run.model)
     model = method.network(run.model, len(run.objects))
     load_weights(model, run.weights(), run.path / WEIGHTS)

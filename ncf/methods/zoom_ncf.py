@@ -1,10 +1,10 @@
 """Zoom-mode (object-centric) NCF: training and inference, one network for several objects.
 
-Inference, per detection: the zoom onto the box (:mod:`ncf.inference.zoom`), F on the zoomed
+Inference, per detection: the zoom onto the box (:mod:`ncf.methods.zoom`), F on the zoomed
 image, the field at the voxel centres of the zoom's frustum around the estimated distance (dense
 or coarse-to-fine, as full-image NCF), correspondences where |s| < δ, Kabsch-RANSAC — all as the
 paper's method, in the zoom's frame, which is the real camera's turned about its centre; the pose
-maps back exactly. Beyond the paper, ``InferenceConfig.ray_band`` keeps only the correspondences
+maps back exactly. Beyond the paper, ``ZoomConfig.ray_band`` keeps only the correspondences
 near the middle of their viewing ray's run (:mod:`ncf.geometry.rays`).
 """
 
@@ -28,9 +28,9 @@ from ncf.geometry.grid_search import GridHierarchy, safe_levels
 from ncf.geometry.rays import ray_median_band
 from ncf.geometry.zoom import Zoom
 from ncf.inference.estimate import Correspondences, EstimateRequest, PoseEstimate
-from ncf.inference.zoom import ZoomPlanner, through_zooms
 from ncf.methods.base import ErrorsOf, NetworkEstimator, Targets, autocast
-from ncf.methods.ncf import NcfEstimator, field_errors
+from ncf.methods.ncf import field_errors, kabsch_fits
+from ncf.methods.zoom import ZoomPlanner, through_zooms
 from ncf.models.hourglass import image_tensor
 from ncf.models.losses import LossTerms, ncf_loss
 from ncf.models.zoom_field import ZoomNCF
@@ -84,18 +84,11 @@ class ZoomNcfEstimator(NetworkEstimator):
 
     model: ZoomNCF
     needs_boxes = True
-    fit = NcfEstimator.fit
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        c = self.config
-        self.planner = ZoomPlanner(self.run, self.cfg.zoom, c.zoom_depth_extent, c.zoom_cells)
+        self.planner = ZoomPlanner(self.run, self.cfg.zoom)
 
-    @property
-    def ray_band(self) -> float:
-        """The ray band B in query voxels: the inference config's, else the run's (0: none)."""
-        given = self.config.ray_band
-        return self.cfg.zoom.ray_band if given is None else given
 
     @torch.inference_mode()
     def features(self, zoomed_rgb: np.ndarray) -> torch.Tensor:
@@ -152,7 +145,7 @@ class ZoomNcfEstimator(NetworkEstimator):
             points, evaluations = search.points, search.evaluations
         sdf, coords, inside = self.field(maps, zoom, points, obj_id)
         keep = np.flatnonzero(inside & (np.abs(sdf) < delta))
-        band = self.ray_band
+        band = self.cfg.zoom.ray_band
         if band > 0:
             keep = keep[ray_median_band(points[keep], step, band * step)]
         pts_cam = np.asarray(points[keep], np.float64) @ zoom.R  # x_cam = Rᵀ x_zoom, as rows
@@ -182,7 +175,7 @@ class ZoomNcfEstimator(NetworkEstimator):
             found.field = self._field_in_camera(maps, zoom, obj_id)
         timings["field"] += time.perf_counter() - mark
         mark = time.perf_counter()
-        estimate = self.fit(found, evaluations, 1, keep)[0]
+        estimate = kabsch_fits(self.config, found, evaluations, 1, keep)[0]
         timings["ransac"] += time.perf_counter() - mark
         return estimate
 

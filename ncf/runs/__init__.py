@@ -22,10 +22,9 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import math
 import os
 import shutil
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +36,14 @@ from safetensors.torch import load_file, save_file
 from ncf.bop import ModelInfo, load_models_info, model_filename, save_models_info
 from ncf.bop.files import atomic_path, write_text
 from ncf.bop.ply import read_ply
-from ncf.config import ModelConfig, TrainConfig, model_config_from_dict
+from ncf.config import (
+    ModelConfig,
+    TrainConfig,
+    ZoomConfig,
+    model_config_from_dict,
+    upgrade_train_dict,
+)
+from ncf.config.bounds import bounds_of
 from ncf.errors import DataError
 from ncf.geometry.mesh import Mesh
 from ncf.runs.state import TrainingState
@@ -130,7 +136,7 @@ class Run:
                 for key, value in content["objects"].items()
             }
             field = "method"
-            method, train = str(content["method"]), dict(content["train"])
+            method, train = str(content["method"]), upgrade_train_dict(content["train"])
         except (KeyError, TypeError, ValueError, AttributeError) as error:
             raise DataError(config, field, f"not a run config ({error!r})") from None
         if not objects:
@@ -237,8 +243,16 @@ class Run:
     def with_test_defaults(self, **changes: float | int) -> Run:
         """The run with other test-time defaults of its zoom (:data:`TEST_DEFAULTS`: a
         setting chosen after training, on a tuning split), written to config.json; returns
-        the run as it now reads. ValueError for a full-image run, a field that is not a test-time
-        default, or the ray band on a run that is not NCF's."""
+        the run as it now reads. ValueError as :meth:`with_test_time`."""
+        changed = self.with_test_time(**changes)
+        changed.write_config()
+        return changed
+
+    def with_test_time(self, **changes: float | int) -> Run:
+        """The run with other test-time settings of its zoom (:data:`TEST_DEFAULTS`), in
+        memory only (one estimate's). ValueError for a full-image run, a field that is not a
+        test-time setting, a value out of the field's bounds, or the ray band on a run that is
+        not NCF's."""
         if self.model.zoom is None:
             raise ValueError(f"{self.path}: a full-image run has no zoom defaults")
         unknown = sorted(set(changes) - TEST_DEFAULTS)
@@ -248,15 +262,13 @@ class Run:
         if "ray_band" in changes and self.method != "ncf":
             raise ValueError(f"{self.path}: the ray band is NCF's, this is a {self.method} run")
         for name, value in changes.items():
-            positive = name != "ray_band"  # a band of 0 is none; cells and extents are > 0
-            number = isinstance(value, (int, float)) and math.isfinite(value)
-            if not number or value < 0 or (positive and value == 0):
-                raise ValueError(f"{name} must be a finite number {'>' if positive else '≥'} 0, "
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            problem = bounds_of(ZoomConfig, name).problem(value) if number else "must be a number"
+            if problem:
+                raise ValueError(f"{name} {problem}" if number else f"{name} {problem}, "
                                  f"got {value!r}")  # fmt: skip
         zoom = replace(self.model.zoom, **changes)
-        changed = replace(self, model=replace(self.model, zoom=zoom))
-        changed.write_config()
-        return changed
+        return replace(self, model=replace(self.model, zoom=zoom))
 
     def share_models(self, folder: str | Path) -> Run:
         """Moves the run's models (each file of its models folder, models_info.json's entries
@@ -331,7 +343,7 @@ def rows_up_to(text: str, step: int) -> str:
     return "\n".join(kept) + "\n" if kept else ""
 
 
-TEST_DEFAULTS = frozenset({"ray_band", "cells", "depth_extent"})
+TEST_DEFAULTS = frozenset(f.name for f in fields(ZoomConfig) if f.metadata.get("test_time"))
 """The fields of a run's ZoomConfig that only inference reads: :meth:`Run.with_test_defaults`
 may change them after training."""
 
@@ -383,6 +395,7 @@ def first_training_change(stored: dict[str, Any], asked: dict[str, Any]
     earlier version of ncf) counts as its default, the behaviour that version had; one only
     ``stored`` has (a later version's) is not compared."""
     asked = json.loads(json.dumps(asked))  # tuples → lists, as stored
+    stored = upgrade_train_dict(stored)
     defaults = json.loads(json.dumps(asdict(TrainConfig(dataset="", split="", obj_ids=(), out=""))))
     stored = _filled(stored, defaults)
 

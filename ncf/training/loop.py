@@ -24,9 +24,9 @@ from ncf.config import TrainConfig, preset
 from ncf.datasets.examples import InstanceSet
 from ncf.errors import DataError
 from ncf.geometry.mesh import bounding_sphere, coordinate_normalization
-from ncf.inference.zoom import sphere_box_ratio
 from ncf.methods.base import Method, Targets, resolve_precision
 from ncf.methods.registry import method_of, resolve_device
+from ncf.methods.zoom import sphere_box_ratio
 from ncf.models.losses import LossTerms
 from ncf.runs import (
     CONFIG,
@@ -171,9 +171,9 @@ def initial_weights(cfg: TrainConfig, resume: bool) -> dict[str, torch.Tensor] |
     if run.train.get("preset") != cfg.preset:
         why = f"the {run.train.get('preset')!r} network, and this run's is {cfg.preset!r}"
         raise DataError(source / CONFIG, "train.preset", why)
-    if (run.model.loss.near_weight > 0) != (cfg.near_weight > 0):
+    if (run.model.loss.near_weight > 0) != (cfg.loss.near_weight > 0):
         has = "has" if run.model.loss.near_weight > 0 else "has no"
-        why = f"the source {has} a near-surface head, and this run's λ_n is {cfg.near_weight}"
+        why = f"the source {has} a near-surface head, and this run's λ_n is {cfg.loss.near_weight}"
         raise DataError(source / CONFIG, "model.loss.near_weight", why)
     return run.weights()
 
@@ -232,15 +232,12 @@ def _train(cfg: TrainConfig, resume: bool, progress: Callable[[StepLog], None],
     if world > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     model_cfg = preset(cfg.preset)
-    if cfg.near_delta is not None and cfg.near_weight <= 0:
+    if cfg.loss.near_delta is not None and cfg.loss.near_weight <= 0:
         raise DataError("--near-delta", None, "a head's own δ needs a head (--near-weight > 0)")
-    if cfg.near_weight > 0:
-        if cfg.method != "ncf":
-            why = f"a near-surface head is NCF's, not {cfg.method}'s"
-            raise DataError("--near-weight", None, why)
-        loss = dataclasses.replace(model_cfg.loss, near_weight=cfg.near_weight,
-                                   near_delta=cfg.near_delta)  # fmt: skip
-        model_cfg = dataclasses.replace(model_cfg, loss=loss)
+    if cfg.loss.near_weight > 0 and cfg.method != "ncf":
+        why = f"a near-surface head is NCF's, not {cfg.method}'s"
+        raise DataError("--near-weight", None, why)
+    model_cfg = dataclasses.replace(model_cfg, loss=cfg.loss)
     method = method_of(cfg.method, model_cfg)
     check_objects(cfg, method.multi_object)
     augmentation = cfg.augmentation if cfg.augment else False

@@ -9,17 +9,18 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from ncf.config import SampleConfig, TrainConfig, ZoomSampleConfig
+from ncf.config import LossConfig, SampleConfig, TrainConfig, ZoomSampleConfig, upgrade_train_dict
 from ncf.errors import DataError
 from ncf.runs import CONFIG, Run, first_training_change
 
 
 def train_config_from_dict(content: dict[str, Any], **changes: Any) -> TrainConfig:
     """The inverse of ``dataclasses.asdict`` for a :class:`TrainConfig` (a run's config.json
-    ``train``), with ``changes`` applied; settings of a later version are refused by the
-    dataclass (TypeError), missing ones take their defaults."""
-    content = {**content, **changes}
-    nested = {"samples": SampleConfig, "zoom_samples": ZoomSampleConfig}
+    ``train``, in this version's layout or an earlier one's: :func:`upgrade_train_dict`), with
+    ``changes`` applied; settings of a later version are refused by the dataclass (TypeError),
+    missing ones take their defaults."""
+    content = {**upgrade_train_dict(content), **changes}
+    nested = {"samples": SampleConfig, "zoom_samples": ZoomSampleConfig, "loss": LossConfig}
     hints = typing.get_type_hints(TrainConfig)
     fields = {}
     for name, value in content.items():

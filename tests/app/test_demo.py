@@ -102,8 +102,8 @@ def test_the_recipe_gives_the_ruler_points_along_its_rays_and_a_larger_network(t
         assert configs[name].zoom_samples == ZoomSampleConfig()  # along_rays 0
         assert configs[name].preset == "zoom"
     assert configs["ruler_ncf"].out == str(tmp_path / "runs" / "ruler_ncf")
-    assert DemoRecipe().object_training(4).ncf_ray_band == 2  # NCF's only, at test time
-    assert DemoRecipe().object_training(1).ncf_ray_band == 0
+    assert DemoRecipe().ray_band(4) == 2  # NCF's only, at test time
+    assert DemoRecipe().ray_band(1) == 0
 
 
 def test_the_recipe_gives_only_the_ncf_runs_a_near_surface_head(tmp_path):
@@ -111,26 +111,20 @@ def test_the_recipe_gives_only_the_ncf_runs_a_near_surface_head(tmp_path):
 
     configs = training_configs(tmp_path / "data", tmp_path / "runs")
     for obj in ("pebble", "box", "can", "ruler"):
-        assert configs[f"{obj}_ncf"].near_weight == 0.1
-        assert configs[f"{obj}_bl-full"].near_weight == 0.0  # a baseline refuses a head
-        assert configs[f"{obj}_bl-visib"].near_weight == 0.0
-    assert configs["detector"].near_weight == 0.0
-    paper = training_configs(tmp_path / "data", tmp_path / "runs", DemoRecipe(ncf_near_weight=0))
-    assert paper["box_ncf"].near_weight == 0.0
+        assert configs[f"{obj}_ncf"].loss.near_weight == 0.1
+        assert configs[f"{obj}_bl-full"].loss.near_weight == 0.0  # a baseline refuses a head
+        assert configs[f"{obj}_bl-visib"].loss.near_weight == 0.0
+    assert configs["detector"].loss.near_weight == 0.0
+    assert DemoRecipe().pose_recipe("ncf", 2) == "demo-ncf"
+    assert DemoRecipe().pose_recipe("bl-full", 4) == "demo-pose-thin"
 
 
 def test_an_objects_ncf_seed_changes_its_ncf_runs_seed_only(tmp_path):
-    from ncf.app.demo import THIN_OBJECT, DemoRecipe, training_configs
+    from ncf.app.demo import training_configs
 
-    unseeded = dataclasses.replace(THIN_OBJECT, ncf_seed=None)
-    recipe = DemoRecipe(pose_objects_training=((4, unseeded),))
-    default = training_configs(tmp_path / "data", tmp_path / "runs", recipe)
-    assert {cfg.seed for cfg in default.values()} == {0}
     configs = training_configs(tmp_path / "data", tmp_path / "runs")  # the ruler's NCF: seed 1
-    assert THIN_OBJECT.ncf_seed == 1
+    assert {name for name, cfg in configs.items() if cfg.seed != 0} == {"ruler_ncf"}
     assert configs["ruler_ncf"].seed == 1
-    assert dataclasses.replace(configs["ruler_ncf"], seed=0) == default["ruler_ncf"]
-    assert {name for name in configs if configs[name] != default[name]} == {"ruler_ncf"}
 
 
 def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
@@ -152,7 +146,7 @@ def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
     assert settings["lr"] == 1e-3 and settings["roll_deg"] == 180.0
     assert settings["near_weight"] == ""  # runs from before the head: none
     headed = run("zoom", 20_000)
-    headed.train["near_weight"] = 0.1
+    headed.train["loss"] = {"near_weight": 0.1}
     assert recipe_of([headed, run("zoom", 20_000)])["near_weight"] == "0 / 0.1"
     assert recipe_of([headed])["near_weight"] == "0.1"
     assert settings["ray_band"] == ""
@@ -162,10 +156,10 @@ def test_the_report_names_every_preset_and_step_count_of_a_methods_runs():
 
 def test_the_recipe_stores_an_objects_ray_band_with_its_trained_ncf_run(toy_root, tmp_path,
                                                                         monkeypatch):  # fmt: skip
-    """``ObjectTraining.ncf_ray_band`` reaches the NCF run's config.json once it is trained (a
+    """``DemoRecipe.ray_bands`` reaches the NCF run's config.json once it is trained (a
     tiny zoom run stands in for the training); the recipe's other runs get none."""
     import ncf.training.loop
-    from ncf.app.demo import ObjectTraining, train_models
+    from ncf.app.demo import train_models
     from ncf.config import TrainConfig, ZoomSampleConfig
     from ncf.runs import Run
     from ncf.training.loop import train
@@ -177,7 +171,7 @@ def test_the_recipe_stores_an_objects_ray_band_with_its_trained_ncf_run(toy_root
                       preset="zoom-tiny", steps=2, batch_size=2, zoom_samples=samples))  # fmt: skip
     monkeypatch.setattr(ncf.training.loop, "train",
                         lambda cfg, resume, progress: shutil.copytree(stand_in, cfg.out))
-    recipe = DemoRecipe(pose_objects_training=((4, ObjectTraining(ncf_ray_band=2.0)),))
+    recipe = DemoRecipe(ray_bands=((4, 2.0),))
     done = train_models(tmp_path / "data", tmp_path / "runs", recipe,
                         names=("ruler_ncf", "box_ncf"))  # fmt: skip
     assert Run.read(done["ruler_ncf"]).model.zoom.ray_band == 2.0

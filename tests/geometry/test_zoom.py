@@ -106,7 +106,7 @@ def test_silhouettes_rendered_in_the_zoom_match_the_warped_masks(toy_root):
 def test_the_box_of_a_sphere_gives_its_distance_back():
     """For a sphere the box of its silhouette is a circle's box: with the ratio measured on
     one view, the distance of another view follows exactly from its box."""
-    from ncf.inference.zoom import box_distance, sphere_box_ratio
+    from ncf.methods.zoom import box_distance, sphere_box_ratio
 
     def box_of(centre, radius):  # the silhouette of a sphere, sampled densely on its rim
         d = np.linalg.norm(centre)

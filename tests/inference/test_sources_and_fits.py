@@ -4,7 +4,7 @@ from ncf.bop import BopDataset
 from ncf.bop.detections import Detection, save_detections
 from ncf.inference.detections import FileDetections, GtDetections
 from ncf.inference.estimate import Correspondences, EstimateRequest, sequential_fits
-from ncf.inference.zoom import through_zooms
+from ncf.methods.zoom import through_zooms
 
 
 def test_gt_boxes_come_most_visible_first_and_a_file_reports_its_time(toy_root, tmp_path):

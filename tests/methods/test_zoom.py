@@ -10,7 +10,7 @@ import torch
 
 from ncf.bop import BopDataset
 from ncf.bop.detections import Detection
-from ncf.config import InferenceConfig, TrainConfig, ZoomSampleConfig, preset
+from ncf.config import InferenceConfig, LossConfig, TrainConfig, ZoomSampleConfig, preset
 from ncf.datasets.zoom import ZoomFieldExamples, ZoomJitter, ZoomPixelExamples
 from ncf.errors import DataError
 from ncf.inference.detections import GtDetections
@@ -140,7 +140,7 @@ def test_the_head_alone_makes_correspondences_where_the_sdf_says_far(toy_root, t
     """A field whose SDF says "far" (ŝ ≈ 38 mm > δ) and whose head says "near" at every point:
     head-and-sdf keeps no correspondence, the head alone every point its search reaches."""
     out = tmp_path / "headed"
-    train(zoom_config(toy_root, out, steps=2, near_weight=0.1))
+    train(zoom_config(toy_root, out, steps=2, loss=LossConfig(near_weight=0.1)))
     data = BopDataset(toy_root)
     scene = data.scene("test", 1)
     im_id = scene.im_ids[0]
@@ -210,7 +210,8 @@ def test_the_ray_band_keeps_the_middle_of_a_thick_run(zoom_run, toy_root):
     scene, im_id, gt, posed, field, box = planted_field(toy_root, surface_within_mm=12.0)
     found = {}
     for band in (None, 1.0):
-        estimator = load_estimator(zoom_run, config=InferenceConfig(ray_band=band, zoom_refine=0))
+        estimator = load_estimator(zoom_run, config=InferenceConfig(zoom_refine=0),
+                                   zoom={"ray_band": band})
         estimator.field = field
         (found[band],) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K,
                                             gt.obj_id, boxes=[box], return_correspondences=True)
@@ -229,8 +230,8 @@ def test_a_run_carries_its_ray_band_and_an_option_overrides_it(zoom_run, toy_roo
     Run.read(banded).with_test_defaults(ray_band=1.0)
 
     def correspondences(run, band) -> int:
-        config = InferenceConfig(ray_band=band, zoom_refine=0)
-        estimator = load_estimator(run, config=config)
+        zoom = None if band is None else {"ray_band": band}
+        estimator = load_estimator(run, config=InferenceConfig(zoom_refine=0), zoom=zoom)
         estimator.field = field
         (found,) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K, gt.obj_id,
                                       boxes=[box], return_correspondences=True)  # fmt: skip
@@ -259,7 +260,7 @@ def test_test_defaults_refuse_what_is_not_a_test_time_default(zoom_run, tmp_path
     with pytest.raises(ValueError, match="size is not a test-time default"):
         run.with_test_defaults(size=48)
     for name, bad in (("ray_band", -1.0), ("cells", 0), ("depth_extent", float("nan"))):
-        with pytest.raises(ValueError, match=f"{name} must be a finite number"):
+        with pytest.raises(ValueError, match=f"{name} must be (a finite number|≥|>)"):
             run.with_test_defaults(**{name: bad})
     bl = dataclasses.replace(run, method="bl-full")
     with pytest.raises(ValueError, match="the ray band is NCF's"):
@@ -285,7 +286,7 @@ def test_a_zoomed_baseline_trains_and_estimates_from_boxes(toy_root, tmp_path):
 
 def test_a_near_surface_head_trains_and_decides_the_correspondences(toy_root, tmp_path):
     out = tmp_path / "near"
-    train(zoom_config(toy_root, out, steps=4, near_weight=0.5))
+    train(zoom_config(toy_root, out, steps=4, loss=LossConfig(near_weight=0.5)))
     estimator = load_estimator(out)
     assert estimator.cfg.loss.near_weight == 0.5
     assert estimator.model.field.layers[-1].out_channels == 2 * 5  # two objects
@@ -308,4 +309,5 @@ def test_a_near_surface_head_trains_and_decides_the_correspondences(toy_root, tm
 
 def test_a_near_surface_head_is_refused_for_a_baseline(toy_root, tmp_path):
     with pytest.raises(DataError, match="near-surface head"):
-        train(zoom_config(toy_root, tmp_path / "bl", method="bl-full", near_weight=0.5))
+        train(zoom_config(toy_root, tmp_path / "bl", method="bl-full",
+                          loss=LossConfig(near_weight=0.5)))

@@ -5,9 +5,12 @@ from pathlib import Path
 
 import pytest
 
-from ncf.app.demo import POSE_TRAINING
 from ncf.runs import append_csv, read_csv
+from ncf.training.recipes import recipe
 from tests.conftest import experiment_script
+
+POSE_TRAINING = recipe("demo-pose").config(dataset="", split="", obj_ids=(1,), out="")
+
 
 
 def curriculum():
@@ -22,7 +25,7 @@ def test_the_stages_keep_the_recipes_budget_and_chain_their_weights(tmp_path):
     assert full.init_from == easy.out and easy.init_from is None
     assert Path(easy.out).parent == Path(full.out).parent == tmp_path
     for stage in (easy, full):  # one change: the data of the first steps
-        for field in ("lr", "schedule", "warmup_steps", "batch_size", "preset", "near_weight"):
+        for field in ("lr", "schedule", "warmup_steps", "batch_size", "preset", "loss"):
             assert getattr(stage, field) == getattr(recipe, field), field
 
 
@@ -42,7 +45,7 @@ def test_the_curve_counts_the_second_stage_on_from_the_first(tmp_path):
 
 
 def test_a_lever_starts_from_the_recipes_ncf_runs_only(tmp_path):
-    from ncf.app.demo import recipe_ncf_run
+    from ncf.app.demo_training import recipe_ncf_run
 
     assert recipe_ncf_run(tmp_path, tmp_path, "box_ncf").obj_ids == (2,)
     for name in ("box_bl-full", "detector", "plate_ncf"):

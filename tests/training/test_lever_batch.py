@@ -3,12 +3,14 @@ recipe's schedule, validations and budget at the same views seen; the optimiser 
 levers change that setting of the recipe's NCF run and no other."""
 
 import argparse
-import dataclasses
 
 import pytest
 
-from ncf.app.demo import POSE_TRAINING
+from ncf.training.recipes import recipe
 from tests.conftest import experiment_script
+
+POSE_TRAINING = recipe("demo-pose").config(dataset="", split="", obj_ids=(1,), out="")
+
 
 
 def near_head():
@@ -32,19 +34,11 @@ def test_a_batch_that_does_not_divide_the_views_is_refused(batch):
     assert exit_.value.code == 2
 
 
-def test_the_optimiser_and_warm_up_levers_change_only_their_settings():
-    recipe, shipped, _ = near_head().lever_config(["box_ncf", "--weight", "0.1"])
-    cfg, _, _ = near_head().lever_config(
-        ["box_ncf", "--weight", "0.1", "--optimizer", "adamw", "--warmup", "2000"]
-    )
-    assert shipped == "box_ncf"
-    assert (recipe.optimizer, recipe.warmup_steps) == ("adam", 500)
-    assert (cfg.optimizer, cfg.warmup_steps) == ("adamw", 2000)
-    assert dataclasses.replace(cfg, optimizer="adam", warmup_steps=500) == recipe
-
-
-@pytest.mark.parametrize("warmup", ["-1", "20000"])
-def test_a_warm_up_outside_the_run_is_refused(warmup):
-    with pytest.raises(SystemExit) as exit_:
-        near_head().lever_config(["box_ncf", "--weight", "0.1", "--warmup", warmup])
-    assert exit_.value.code == 2
+def test_a_lever_is_the_runs_recipe_with_the_options_given_last():
+    line = near_head().lever_arguments(["box_ncf", "--optimizer", "adamw", "--warmup-steps",
+                                        "2000"])  # fmt: skip
+    assert line[:2] == ["--recipe", "demo-ncf"]
+    assert line[-4:] == ["--optimizer", "adamw", "--warmup-steps", "2000"]
+    assert near_head().lever_arguments(["ruler_ncf"])[:2] == ["--recipe", "demo-ncf-thin"]
+    batch = near_head().lever_arguments(["box_ncf", "--batch", "32"])
+    assert batch[batch.index("--steps") + 1] == "10000"

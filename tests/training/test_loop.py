@@ -8,7 +8,7 @@ import sys
 import pytest
 from safetensors.torch import load_file
 
-from ncf.config import SampleConfig, TrainConfig
+from ncf.config import LossConfig, SampleConfig, TrainConfig
 from ncf.errors import DataError
 from ncf.training.loop import train
 
@@ -173,9 +173,10 @@ def test_a_heads_own_delta_needs_a_head_and_the_run_keeps_it(toy_root, tmp_path)
     from ncf.runs import Run
 
     with pytest.raises(DataError, match="--near-delta"):
-        train(config(toy_root, tmp_path / "headless", near_delta=2.0))
+        train(config(toy_root, tmp_path / "headless", loss=LossConfig(near_delta=2.0)))
     assert not (tmp_path / "headless").exists()  # refused before anything is written
-    train(config(toy_root, tmp_path / "headed", steps=1, near_weight=0.1, near_delta=2.0))
+    train(config(toy_root, tmp_path / "headed", steps=1,
+                 loss=LossConfig(near_weight=0.1, near_delta=2.0)))
     loss = Run.read(tmp_path / "headed").model.loss
     assert (loss.near_weight, loss.near_delta, loss.sdf_clamp) == (0.1, 2.0, 5.0)
 
@@ -276,12 +277,12 @@ def test_a_start_from_another_run_is_checked_before_any_data(toy_root, tmp_path,
     import ncf.training.loop as loop
 
     train(config(toy_root, tmp_path / "ncf", steps=1))
-    train(config(toy_root, tmp_path / "head", steps=1, near_weight=0.1))
+    train(config(toy_root, tmp_path / "head", steps=1, loss=LossConfig(near_weight=0.1)))
     cases = (
         ("ncf", dict(method="bl-full"), "method"),  # another method's weights
         ("ncf", dict(preset="small"), "train.preset"),  # another network
         ("head", dict(), "model.loss.near_weight"),  # the source has a head, this run none
-        ("ncf", dict(near_weight=0.1), "model.loss.near_weight"),  # and the other way round
+        ("ncf", dict(loss=LossConfig(near_weight=0.1)), "model.loss.near_weight"),  # and back
     )
     with monkeypatch.context() as patch:
         patch.setattr(loop, "method_of", lambda *a: pytest.fail("prepared data before the check"))

@@ -47,11 +47,9 @@ def sphere_box_ratio(box: tuple[float, float, float, float], K: np.ndarray,
 class ZoomPlanner:
     """Zooms of a run's objects from detections (one per box) and from estimated poses."""
 
-    def __init__(self, run: Run, cfg: ZoomConfig, depth_extent: float | None = None,
-                 cells: int | None = None) -> None:  # fmt: skip
+    def __init__(self, run: Run, cfg: ZoomConfig) -> None:
         self.run, self.cfg = run, cfg
-        self.depth_extent = cfg.depth_extent if depth_extent is None else depth_extent
-        self.cells = cfg.cells if cells is None else cells
+        self.depth_extent, self.cells = cfg.depth_extent, cfg.cells
         self.spheres = {i: bounding_sphere(run.load_model(i).vertices) for i in run.obj_ids}
 
     def zoom(self, K: np.ndarray, box: Detection) -> Zoom:
