@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from ncf.render.raycast import SceneObject, build_scene, camera_rays
+from ncf.synth.config import LM_K, SynthConfig
 from ncf.synth.objects import builtin_objects
-from ncf.synth.scene import LM_K, SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
 
 

@@ -3,19 +3,38 @@
 # scripts mean the same splits and the same runs.
 lmo=${LMO:-../shared/data/lmo}
 out=outputs/lmo_real
-data=$out/data
 ids=1,5,6,8,9,10,11,12
+# SCENES picks the render distribution, each in its own data folder: scatter (the first runs:
+# objects scattered in the LM-O depth range, upper hemisphere) or tabletop (ncf synth
+# --composition tabletop: the ranges are the 5-95 % quantiles that
+# experiments/scene_statistics.py measures on LM-O's test annotations; denser clutter than the
+# default, so that the visible fractions match too: docs/training.md, "The tabletop composition").
+case ${SCENES:-scatter} in
+    scatter)
+        data=$out/data
+        scene_options=(--depth-range 346,1500 --azimuth-range 0,6.283185307179586
+                       --elevation-range 0,1.5707963267948966) ;;
+    tabletop)
+        data=$out/tabletop
+        scene_options=(--composition tabletop --tabletop-distance-mm 730,1110
+                       --tabletop-elevation-deg 14,72 --tabletop-roll-deg 48
+                       --tabletop-cluster-radius-mm 290,560 --tabletop-targets 6,8
+                       --tabletop-upright-share 0.93 --tabletop-clutter 10,20
+                       --tabletop-occluder-share 0.5) ;;
+    *)
+        echo "error: SCENES=${SCENES}: scatter or tabletop" >&2
+        exit 2 ;;
+esac
 [ -d "$lmo/models" ] && [ -d "$lmo/test" ] || {
     echo "error: $lmo/models or $lmo/test not found (set LMO=)" >&2
     exit 2
 }
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
-# synth SPLIT NUM_IMAGES SEED: renders (or resumes) a split of the LM camera, LM-O depth range,
-# upper hemisphere.
+# synth SPLIT NUM_IMAGES SEED: renders (or resumes) a split of the LM camera and the scenes of
+# SCENES.
 synth() {
     .venv/bin/ncf synth --models "$lmo/models" --obj-ids $ids --out "$data" --split "$1" \
-        --num-images "$2" --seed "$3" --depth-range 346,1500 --azimuth-range 0,6.283185307179586 \
-        --elevation-range 0,1.5707963267948966 --workers "${WORKERS:-2}"
+        --num-images "$2" --seed "$3" "${scene_options[@]}" --workers "${WORKERS:-2}"
 }
 # The training renders and the validation renders.
 synth_train() { synth train_synth 6000 30 && synth val_synth 100 31; }

@@ -80,7 +80,7 @@ _EXPORTS = {
     "PoseEstimate": "ncf.inference.estimate",
     "PoseEstimator": "ncf.inference.estimate",
     "Run": "ncf.runs",
-    "SynthConfig": "ncf.synth.scene",
+    "SynthConfig": "ncf.synth.config",
     "SynthJob": "ncf.synth.writer",
     "TrainConfig": "ncf.config",
     "WEIGHTS": "ncf.app.demo_training",

@@ -21,7 +21,7 @@ from ncf.app.progress import Progress
 from ncf.app.training import REQUIRED
 from ncf.config import Device, InferenceConfig, TrainConfig, ZoomConfig
 from ncf.config.bounds import POSITIVE, bounds_of
-from ncf.synth.scene import SynthConfig
+from ncf.synth.config import SynthConfig
 from ncf.synth.writer import SynthJob
 
 PIPED_HELP_WIDTH = 160

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ncf.config import TrainConfig
 from ncf.runs import Run, is_run_folder
-from ncf.synth.scene import SynthConfig
+from ncf.synth.config import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
 from ncf.training.recipes import recipe as named_recipe
 

@@ -23,17 +23,8 @@ from typing import Annotated, Any, Literal, get_args, get_origin
 
 import typer
 
-from ncf.config.bounds import NON_NEGATIVE, POSITIVE, Bounds
+from ncf.config.bounds import NON_NEGATIVE, Bounds
 from ncf.errors import DataError
-
-SYNTH_BOUNDS: dict[str, Bounds] = {
-    "num_images": POSITIVE, "scene_size": POSITIVE, "width": POSITIVE, "height": POSITIVE,
-    "supersample": POSITIVE, "depth_scale": POSITIVE, "occluded_share": Bounds(high=1.0),
-    "partial_view_share": Bounds(high=1.0), "ground_plane_share": Bounds(high=1.0),
-    "photo_share": Bounds(high=1.0), "blur_share": Bounds(high=1.0),
-}  # fmt: skip
-"""The bounds of ncf.synth's config fields, which declare none in their metadata yet (every
-other config's field does: :mod:`ncf.config.bounds`)."""
 
 METAVARS = {int: "INTEGER", float: "NUMBER", str: "TEXT"}
 ALIASES = {"obj_ids": ("--obj-id",)}
@@ -74,8 +65,8 @@ NESTED = "__"
 
 
 def field_bounds(f: dataclasses.Field) -> Bounds:
-    """The valid range of a config field: its metadata's, else :data:`SYNTH_BOUNDS`'."""
-    return f.metadata.get("bounds") or SYNTH_BOUNDS.get(f.name, NON_NEGATIVE)
+    """The valid range of a config field: its metadata's (:mod:`ncf.config.bounds`)."""
+    return f.metadata.get("bounds", NON_NEGATIVE)
 
 
 def field_flag(f: dataclasses.Field, prefix: str = "") -> str:
@@ -216,6 +207,9 @@ def build(cls: type, values: dict[str, Any], prefix: str = "", **fixed: Any) -> 
             value = parse_ids(prefix + f.name, value)
         elif _is_pair(kind) and value is not None:
             value = parse_pair(prefix + f.name, value, kind)
+            if "bounds" in f.metadata:
+                for number in value:
+                    check_number(number, field_flag(f, prefix), field_bounds(f))
         elif value is not None:
             check_number(value, field_flag(f, prefix), field_bounds(f))
         kwargs[f.name] = value

@@ -45,6 +45,8 @@ class Bounds:
 
 NON_NEGATIVE = Bounds()
 POSITIVE = Bounds(above=True)
+SHARE = Bounds(high=1.0)
+"""A share or probability, 0 to 1."""
 OPEN_UNIT = Bounds(high=1.0, above=True, below=True)
 """Strictly between 0 and 1 (a probability that decides something)."""
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -24,54 +24,9 @@ import open3d as o3d
 from ncf.geometry.mesh import Mesh
 from ncf.geometry.transforms import axis_angle_to_matrix, random_rotation
 from ncf.render.raycast import Light, Render, SceneObject, floor_square, render
+from ncf.synth.config import SynthConfig, scaled_K
 from ncf.synth.sensor import sensor
 from ncf.synth.textures import PhotoPool, background, procedural, random_color
-
-#: The LM / LM-O camera (640 × 480).
-LM_K = np.array([[572.4114, 0.0, 325.2611], [0.0, 573.57043, 242.04899], [0.0, 0.0, 1.0]])
-
-
-@dataclass(frozen=True)
-class SynthConfig:
-    """Every knob of the scene generator. Lengths in mm, angles in radians."""
-
-    width: int = 640
-    """Image width, pixels."""
-    height: int = 480
-    """Image height, pixels."""
-    K: np.ndarray = field(default_factory=lambda: LM_K.copy())
-    """Intrinsics of the W × H images (scaled from the LM camera when the size differs)."""
-    jitter_camera: bool = False
-    """Randomise focal length (±10 %) and principal point (±5 % of the size) per image."""
-    depth_range: tuple[float, float] = (500.0, 1200.0)
-    """Range of camera Z of the target objects' centres."""
-    azimuth_range: tuple[float, float] | None = None
-    """With elevation_range: view directions as BOP's dataset parameters; None = uniform SO(3)."""
-    elevation_range: tuple[float, float] | None = None
-    """Elevations of the view directions (radians), with azimuth_range."""
-    targets_per_image: tuple[int, int] = (1, 3)
-    """Target instances per image (uniform in the range)."""
-    distractors_per_image: tuple[int, int] = (2, 6)
-    """Distractors per image: other models (annotated) and procedural shapes."""
-    occluded_share: float = 0.6
-    """Share of targets that get a distractor placed in front of them."""
-    partial_view_share: float = 0.1
-    """Share of targets placed across the image border."""
-    ground_plane_share: float = 0.6
-    """Share of views where the objects rest on a textured table (the rest float before a
-    background image)."""
-    photo_share: float = 0.5
-    """Share of backgrounds (and ground planes) that are photo crops instead of procedural."""
-    lights: tuple[int, int] = (1, 3)
-    """Point or directional lights per image."""
-    noise_sigma: tuple[float, float] = (0.0, 4.0)
-    """Gaussian sensor noise, in 8-bit grey levels."""
-    blur_share: float = 0.4
-    """Share of images blurred (defocus / motion)."""
-    supersample: int = 1
-    """Anti-aliasing: rays per pixel per axis."""
-    shadow_stride: int = 2
-    """Shadow rays from every n-th pixel per axis, interpolated: soft shadow edges, n² fewer."""
 
 
 @dataclass(frozen=True)
@@ -103,16 +58,6 @@ class View:
     annotated: list[Placed]
     instance: np.ndarray
     table: Table | None = None
-
-
-def scaled_K(config: SynthConfig) -> np.ndarray:
-    """config.K, rescaled when it is the LM camera and the image is not 640 × 480."""
-    K = np.asarray(config.K, np.float64)
-    if np.allclose(K, LM_K) and (config.width, config.height) != (640, 480):
-        K = K.copy()
-        K[0] *= config.width / 640.0
-        K[1] *= config.height / 480.0
-    return K
 
 
 def distractor_pool(rng: np.random.Generator, count: int = 12) -> list[Mesh]:

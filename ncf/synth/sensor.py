@@ -4,15 +4,12 @@ and for the tabletop composition also exposure, white balance, defocus, motion b
 from __future__ import annotations
 
 import functools
-from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
+from ncf.synth.config import SynthConfig
 from ncf.synth.textures import value_noise
-
-if TYPE_CHECKING:
-    from ncf.synth.scene import SynthConfig
 
 
 def sensor(rng: np.random.Generator, config: SynthConfig, rgb: np.ndarray) -> np.ndarray:

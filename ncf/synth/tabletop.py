@@ -24,12 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ncf.config.bounds import POSITIVE, SHARE, Bounds, bounded
 from ncf.geometry.mesh import Mesh
 from ncf.geometry.polygon import convex_hull_2d, overlap
 from ncf.geometry.resting import cached_resting_poses
 from ncf.geometry.transforms import axis_angle_to_matrix
 from ncf.render.raycast import Light, SceneObject, render
-from ncf.synth.scene import Placed, SynthConfig, Table, View, camera_for_view, table_object
+from ncf.synth.config import SynthConfig
+from ncf.synth.scene import Placed, Table, View, camera_for_view, table_object
 from ncf.synth.sensor import camera_effects
 from ncf.synth.textures import PhotoPool, background
 
@@ -44,41 +46,45 @@ class TabletopConfig:
     narrows them to what LM-O's test annotations show.
     """
 
-    distance_mm: tuple[float, float] = (600.0, 1300.0)
+    distance_mm: tuple[float, float] = bounded((600.0, 1300.0), POSITIVE)
     """Camera distance to the point it looks at on the cluster, mm."""
-    elevation_deg: tuple[float, float] = (10.0, 80.0)
+    elevation_deg: tuple[float, float] = bounded((10.0, 80.0), Bounds(high=90.0))
     """Camera elevation above the table plane, degrees (90 = looking straight down)."""
-    roll_deg: float = 45.0
+    roll_deg: float = bounded(45.0, Bounds(high=180.0))
     """Largest camera roll either way about its optical axis, degrees."""
     targets: tuple[int, int] = (3, 8)
     """Target instances per image (at most one per model)."""
     clutter: tuple[int, int] = (6, 14)
     """Distractors per image: the dataset's other models (annotated) and procedural shapes."""
-    clutter_size_mm: tuple[float, float] = (40.0, 260.0)
+    clutter_size_mm: tuple[float, float] = bounded((40.0, 260.0), POSITIVE)
     """Largest extent of a procedural distractor, mm."""
     cluster_radius_mm: tuple[float, float] = (150.0, 400.0)
-    """Radius of the disc of the table that the objects are set down in, mm."""
-    touching_share: float = 0.5
+    """Radius of the disc of the table that the objects are set down in, mm, at most what the
+    image frames."""
+    touching_share: float = bounded(0.5, SHARE)
     """Share of objects set down against one already there (the rest anywhere in the disc)."""
-    occluder_share: float = 0.35
+    occluder_share: float = bounded(0.35, SHARE)
     """Share of distractors set down between a target and the camera."""
-    upright_share: float = 0.5
+    upright_share: float = bounded(0.5, SHARE)
     """Share of dataset models standing as modelled (z up); the rest land on a stable face."""
-    albedo_jitter: float = 0.15
+    albedo_jitter: float = bounded(0.15, SHARE)
     """Per-channel gain of an object's colours is 1 ± this at most."""
-    color_temperature_k: tuple[float, float] = (2700.0, 7500.0)
+    color_temperature_k: tuple[float, float] = bounded((2700.0, 7500.0), Bounds(1000.0, 15000.0))
     """Colour temperature of the lights, kelvin."""
 
 
 @dataclass(frozen=True)
 class TableCamera:
     """Where the camera is, in the table frame: ``eye`` (3,) mm looks at ``aim`` (3,) mm;
-    cam_R_table (3, 3) and cam_t_table (3,) map table coordinates into the camera's."""
+    cam_R_table (3, 3) and cam_t_table (3,) map table coordinates into the camera's; the objects
+    go into the disc of ``radius`` about the table's origin."""
 
     cam_R_table: np.ndarray
     cam_t_table: np.ndarray
     eye: np.ndarray
     aim: np.ndarray
+    radius: float
+    """Radius of the disc of the table that the objects are set down in, mm."""
 
 
 @dataclass(frozen=True)
@@ -111,8 +117,8 @@ def compose_view(
         pool: procedural distractor meshes (rescaled here to ``clutter_size_mm``).
     """
     K = camera_for_view(rng, config)
-    radius = rng.uniform(*tabletop.cluster_radius_mm)
-    camera = table_camera(rng, tabletop, radius)
+    camera = table_camera(rng, tabletop, K, config.width, config.height)
+    radius = camera.radius
     R_cw, t_cw = camera.cam_R_table, camera.cam_t_table
     items = _choose_items(rng, tabletop, models, target_ids, pool)
     resting = _set_down(rng, tabletop, items, radius, camera.eye)
@@ -148,30 +154,49 @@ def compose_view(
     )  # fmt: skip
 
 
-def table_camera(rng: np.random.Generator, tabletop: TabletopConfig, radius: float) -> TableCamera:
-    """A camera at a random azimuth, at the distance and elevation of the config, looking at a
-    point of the cluster of ``radius`` mm (not always its centre), rolled."""
+def table_camera(
+    rng: np.random.Generator, tabletop: TabletopConfig, K: np.ndarray, width: int, height: int
+) -> TableCamera:
+    """A camera at a random azimuth, at the distance, elevation and roll of the config, looking
+    at a point of a cluster whose radius is drawn from the config but cut (by steps of 10 %) to
+    what the image frames: the disc's rim projects within the image, as a photographer frames
+    the objects on a desk."""
     azimuth = rng.uniform(0.0, 2.0 * math.pi)
     elevation = math.radians(rng.uniform(*tabletop.elevation_deg))
     distance = rng.uniform(*tabletop.distance_mm)
-    offset = _in_disc(rng, 0.4 * radius)
-    aim = np.array([offset[0], offset[1], rng.uniform(0.0, 60.0)])
+    roll = axis_angle_to_matrix(
+        np.array([0.0, 0.0, 1.0]), math.radians(rng.uniform(-tabletop.roll_deg, tabletop.roll_deg))
+    )
+    radius = rng.uniform(*tabletop.cluster_radius_mm)
+    offset, lift = _in_disc(rng, 0.25), rng.uniform(0.0, 60.0)
     direction = np.array(
         [math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth),
          math.sin(elevation)]
     )  # fmt: skip
-    eye = aim + distance * direction
-    forward = -direction
-    right = np.cross(forward, _UP)
+    right = np.cross(-direction, _UP)
     if np.linalg.norm(right) < 1e-6:  # straight down: any right will do
         right = np.array([math.cos(azimuth + math.pi / 2), math.sin(azimuth + math.pi / 2), 0.0])
     right /= np.linalg.norm(right)
-    down = np.cross(forward, right)
-    roll = axis_angle_to_matrix(
-        np.array([0.0, 0.0, 1.0]), math.radians(rng.uniform(-tabletop.roll_deg, tabletop.roll_deg))
-    )
-    R = roll @ np.stack([right, down, forward])  # rows: the camera axes in the table frame
-    return TableCamera(R, -R @ eye, eye, aim)
+    R = roll @ np.stack([right, np.cross(-direction, right), -direction])  # rows: camera axes
+    circle = np.linspace(0.0, 2.0 * math.pi, 48, endpoint=False)
+    rim = np.stack([np.cos(circle), np.sin(circle), np.zeros_like(circle)], axis=1)
+    for _ in range(30):
+        aim = np.array([*(offset * radius), lift])
+        eye = aim + distance * direction
+        t = -R @ eye
+        if _frames(K @ (rim * radius @ R.T + t).T, width, height):
+            break
+        radius *= 0.9
+    return TableCamera(R, t, eye, aim, radius)
+
+
+def _frames(points: np.ndarray, width: int, height: int) -> bool:
+    """Whether homogeneous image points (3, N) lie in front of the camera and within the image."""
+    u, v, w = points
+    return bool(
+        (w > 0).all() and (u >= 0).all() and (u <= width * w).all() and (v >= 0).all()
+        and (v <= height * w).all()
+    )  # fmt: skip
 
 
 def _in_disc(rng: np.random.Generator, radius: float) -> np.ndarray:

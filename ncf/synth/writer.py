@@ -35,11 +35,13 @@ from ncf.bop import images
 from ncf.bop.files import atomic_path, write_text
 from ncf.bop.ply import read_ply
 from ncf.bop.records import TARGET_MIN_VISIB_FRACT, VISIBILITY_DELTA_MM
+from ncf.config.bounds import POSITIVE, bounded
 from ncf.errors import DataError
 from ncf.geometry.mesh import Mesh, bounding_box, diameter, resample_uniform
 from ncf.render.visibility import instance_visibility
+from ncf.synth.config import SynthConfig, scaled_K
 from ncf.synth.objects import builtin_objects, write_models
-from ncf.synth.scene import SynthConfig, distractor_pool, generate_view, scaled_K
+from ncf.synth.scene import distractor_pool, generate_view
 from ncf.synth.tabletop import TabletopConfig, compose_view
 from ncf.synth.textures import PhotoPool, default_photo_paths, photo_paths
 
@@ -53,17 +55,17 @@ class SynthJob:
     """Dataset folder to write (or resume, or extend)."""
     split: str
     """Split folder name, e.g. train_synth or test."""
-    num_images: int
+    num_images: int = dataclasses.field(metadata={"bounds": POSITIVE})
     """Images in the split."""
     config: SynthConfig = dataclasses.field(default_factory=SynthConfig)
     obj_ids: tuple[int, ...] | None = None
     """Target obj_ids (default: every model)."""
     seed: int = 0
     """The same seed gives the same files, with any number of workers."""
-    scene_size: int = 1000
+    scene_size: int = bounded(1000, POSITIVE)
     """Images per scene folder."""
     rgb_format: Literal["jpg", "png"] = "jpg"
-    depth_scale: float = 0.1
+    depth_scale: float = bounded(0.1, POSITIVE)
     """mm per stored depth unit."""
     backgrounds: Path | None = None
     """Folder of photos for background crops (default: scikit-image's sample photos)."""

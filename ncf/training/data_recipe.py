@@ -129,7 +129,7 @@ def regenerate(recipe: SplitRecipe, dataset: Path, models: Path | None, workers:
 
 def synth_job(out: Path, settings: dict[str, Any]):
     """The ``SynthJob`` that a split's synth_config.json entry records (its inverse)."""
-    from ncf.synth.scene import SynthConfig
+    from ncf.synth.config import SynthConfig
     from ncf.synth.tabletop import TabletopConfig
     from ncf.synth.writer import SynthJob
 

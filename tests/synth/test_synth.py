@@ -10,7 +10,7 @@ from ncf import bop
 from ncf.bop.check import check_dataset
 from ncf.geometry.camera import depth_to_distance
 from ncf.render.visibility import visible_mask
-from ncf.synth.scene import SynthConfig
+from ncf.synth.config import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
 
 SMALL = SynthConfig(width=160, height=120, depth_range=(250.0, 500.0))

@@ -12,8 +12,9 @@ from ncf import bop
 from ncf.bop.check import check_dataset
 from ncf.geometry.polygon import convex_hull_2d, overlap
 from ncf.geometry.transforms import axis_angle_to_matrix
+from ncf.synth.config import SynthConfig
 from ncf.synth.objects import builtin_objects
-from ncf.synth.scene import SynthConfig, distractor_pool
+from ncf.synth.scene import distractor_pool
 from ncf.synth.statistics import scene_statistics, tabletop_options
 from ncf.synth.tabletop import TabletopConfig, compose_view, kelvin_to_rgb, table_camera
 from ncf.synth.writer import SynthJob, synthesize
@@ -35,8 +36,9 @@ def _models():
 def test_the_camera_looks_at_its_aim_from_the_configured_distance_elevation_and_roll():
     config = TabletopConfig(distance_mm=(800.0, 900.0), elevation_deg=(20.0, 30.0), roll_deg=10.0)
     rng = np.random.default_rng(0)
+    K = SMALL.K
     for _ in range(50):
-        camera = table_camera(rng, config, radius=200.0)
+        camera = table_camera(rng, config, K, 640, 480)
         R, t = camera.cam_R_table, camera.cam_t_table
         assert np.allclose(R @ R.T, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1)
         assert np.allclose(R @ camera.eye + t, 0.0, atol=1e-9)
@@ -47,7 +49,16 @@ def test_the_camera_looks_at_its_aim_from_the_configured_distance_elevation_and_
         assert 20.0 - 1e-9 <= elevation <= 30.0 + 1e-9
         up = R @ np.array([0.0, 0.0, 1.0])  # the table normal seen in the image
         assert abs(math.degrees(math.atan2(up[0], -up[1]))) <= 10.0 + 1e-9
-        assert np.linalg.norm(camera.aim[:2]) <= 0.4 * 200.0 + 1e-9
+        assert np.linalg.norm(camera.aim[:2]) <= 0.25 * camera.radius + 1e-9
+        # The cluster's disc is framed: its rim projects into the image.
+        rim = [
+            camera.radius * np.array([math.cos(a), math.sin(a), 0.0])
+            for a in np.linspace(0, 6.28, 64)
+        ]
+        uv = np.array([K @ (R @ p + t) for p in rim])
+        uv = uv[:, :2] / uv[:, 2:]
+        assert (uv >= -1e-6).all() and (uv[:, 0] <= 640 + 1e-6).all()
+        assert (uv[:, 1] <= 480 + 1e-6).all()
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +143,7 @@ def test_scene_statistics_recover_the_camera_of_known_tabletop_scenes(tmp_path):
     truth, poses = [], {}
     for im_id in range(6):
         config = TabletopConfig(elevation_deg=(10.0, 80.0), roll_deg=40.0)
-        camera = table_camera(rng, config, radius=100.0)
+        camera = table_camera(rng, config, SMALL.K, 640, 480)
         R, t = camera.cam_R_table, camera.cam_t_table
         spots = [np.array([x, y, 0.0]) for x, y in rng.uniform(-150, 150, (3, 2))]
         yaws = [axis_angle_to_matrix([0.0, 0, 1], a) for a in rng.uniform(0, 6.28, 3)]

@@ -19,7 +19,7 @@ from safetensors.torch import load_file
 
 from ncf.config import TrainConfig, ZoomSampleConfig
 from ncf.errors import DataError
-from ncf.synth.scene import SynthConfig
+from ncf.synth.config import SynthConfig
 from ncf.synth.writer import SynthJob, synthesize
 from ncf.training.loop import train
 from ncf.training.resume import stored_train_config

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# The composition lever on real images: lmo_real.sh's NCF recipe and budget (one zoom network
+# for the 8 LM-O objects, 6,000 renders, 20,000 steps) on renders of the tabletop composition
+# (SCENES=tabletop in lmo_common.sh) instead of scattered objects; nothing else changes.
+# Resumable; the training stops MINUTES after it starts (default: no limit) with a checkpoint.
+# Learning-curve points: SCENES=tabletop experiments/lmo_checkpoint.sh ncf_tabletop
+#   LMO=path/to/lmo experiments/lmo_tabletop.sh [MINUTES]
+set -euo pipefail
+SCENES=tabletop
+source "$(dirname "$0")/lmo_common.sh"
+limit=()
+if [ -n "${1:-}" ]; then
+    limit=(--time-limit "$1")
+fi
+synth_train
+train_pose ncf "$out/ncf_tabletop" 20000 "${limit[@]}"
