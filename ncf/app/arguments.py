@@ -104,12 +104,18 @@ def reports_bad_input(command: Callable) -> Callable:
     return wrapper
 
 
+def _four_numbers(text: str, option: str, names: str) -> tuple[float, ...]:
+    """'a,b,c,d' → four floats; DataError naming ``option`` (and the ``names`` expected)."""
+    try:
+        a, b, c, d = (float(v) for v in text.split(","))
+    except ValueError:
+        raise DataError(option, None, f"expected {names}, got {text!r}") from None
+    return a, b, c, d
+
+
 def intrinsics(text: str) -> np.ndarray:
     """'fx,fy,cx,cy' → K (3, 3); DataError naming --K otherwise."""
-    try:
-        fx, fy, cx, cy = (float(v) for v in text.split(","))
-    except ValueError:
-        raise DataError("--K", None, f"expected fx,fy,cx,cy, got {text!r}") from None
+    fx, fy, cx, cy = _four_numbers(text, "--K", "fx,fy,cx,cy")
     if not all(np.isfinite([fx, fy, cx, cy])) or fx <= 0 or fy <= 0:
         raise DataError("--K", None, f"need finite numbers and positive focal lengths: {text!r}")
     return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
@@ -121,10 +127,7 @@ def depth_range(text: str | None) -> tuple[float, float] | None:
 
 def box(text: str) -> tuple[float, float, float, float]:
     """'x,y,w,h' → a box in pixels, finite, of positive size."""
-    try:
-        x, y, w, h = (float(v) for v in text.split(","))
-    except ValueError:
-        raise DataError("--box", None, f"expected x,y,w,h, got {text!r}") from None
+    x, y, w, h = _four_numbers(text, "--box", "x,y,w,h")
     if not all(np.isfinite([x, y, w, h])) or w <= 0 or h <= 0:
         raise DataError("--box", None, f"need finite numbers and a positive size: {text!r}")
     return x, y, w, h

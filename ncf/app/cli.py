@@ -352,26 +352,25 @@ def estimate_command(
     **options,
 ) -> None:  # fmt: skip
     """Estimate poses: every target of a BOP split (→ results CSV) or one image (→ JSON)."""
-    from ncf.app import commands
+    from ncf.app.commands import EstimateJob, estimate
 
-    zoom = given_fields(ZoomConfig, options, "zoom__")
-    estimators, detector = commands.load_runs(run, device, build(InferenceConfig, options), zoom)
-    near_far = arg.depth_range(depth_range)
+    job = EstimateJob(tuple(run), dataset=dataset, split=split, targets=targets, image=image,
+                      obj_id=obj_id, depth_range=arg.depth_range(depth_range),
+                      detections=detections, correspondences=save_correspondences,
+                      overlay=overlay, strict=strict, device=device,
+                      config=build(InferenceConfig, options),
+                      zoom=given_fields(ZoomConfig, options, "zoom__"))  # fmt: skip
     if image is not None:
         if dataset is not None or K is None or json_out is None:
             raise arg.fail("--image needs --K and --json (and no --dataset)")
-        given = arg.box(box) if box is not None else None
-        line = commands.estimate_image_command(estimators, detector, image,
-                                               arg.intrinsics(K), obj_id, json_out,
-                                               overlay, near_far, given)  # fmt: skip
-        typer.echo(line)
+        job = dataclasses.replace(job, out=json_out, K=arg.intrinsics(K),
+                                  box=arg.box(box) if box is not None else None)  # fmt: skip
+        typer.echo(estimate(job)[0])
         return
     if dataset is None or out is None:
         raise arg.fail("give --dataset and --out (or --image, --K and --json)")
     with Progress("estimate", "image") as bar:
-        lines = commands.estimate_dataset(estimators, detector, dataset, split, out, targets,
-                                          near_far, detections, save_correspondences, strict,
-                                          bar.update)  # fmt: skip
+        lines = estimate(dataclasses.replace(job, out=out), bar.update)
     for line in lines:
         typer.echo(line, err=line.startswith("warning"))
 
@@ -388,16 +387,16 @@ def detect_command(
     device: Annotated[Device, typer.Option(help="auto, cpu or cuda.")] = "auto",
 ) -> None:  # fmt: skip
     """2D detections of the run's objects: every image of a split, or one image (BOP JSON)."""
-    from ncf.app import commands
+    from ncf.app.commands import EstimateJob, detect
 
     if (dataset is None) == (image is None):
         raise arg.fail("give --dataset (a split) or --image")
     if threshold is not None:
         check_number(threshold, "--threshold", bounds_of(InferenceConfig, "detection_threshold"))
-    config = InferenceConfig(detection_threshold=threshold)
+    job = EstimateJob((run,), out, dataset=dataset, split=split, image=image, device=device,
+                      config=InferenceConfig(detection_threshold=threshold))  # fmt: skip
     with Progress("detect", "image") as bar:
-        count, images = commands.detect(run, out, dataset, split, image, device, bar.update,
-                                        config)  # fmt: skip
+        count, images = detect(job, bar.update)
     typer.echo(f"{count} detections in {images} images → {out}")
 
 
@@ -416,22 +415,18 @@ def visualize_command(
     depth_range: arg.DepthRange = None,
 ) -> None:  # fmt: skip
     """Pictures of one estimate: pose overlay, coloured correspondences, reconstructed mesh."""
-    from ncf.app import commands
-    from ncf.methods.registry import load_estimator
+    from ncf.app.commands import EstimateJob, visualize
 
-    estimator = load_estimator(run)
-    near_far = arg.depth_range(depth_range)
+    job = EstimateJob((run,), out, dataset=dataset, split=split, scene_id=scene_id, im_id=im_id,
+                      obj_id=obj_id, image=image, depth_range=arg.depth_range(depth_range))
     if dataset is not None:
         if scene_id is None or im_id is None:
             raise arg.fail("--dataset needs --scene-id and --im-id")
-        figures = commands.visualize_view(estimator, out, dataset, split, scene_id, im_id,
-                                          obj_id, near_far)  # fmt: skip
+    elif image is None or K is None:
+        raise arg.fail("give --dataset/--scene-id/--im-id, or --image with --K")
     else:
-        if image is None or K is None:
-            raise arg.fail("give --dataset/--scene-id/--im-id, or --image with --K")
-        figures = commands.visualize_image(estimator, out, image, arg.intrinsics(K), obj_id,
-                                           near_far)  # fmt: skip
-    for name, path in figures.files.items():
+        job = dataclasses.replace(job, K=arg.intrinsics(K))
+    for name, path in visualize(job).files.items():
         typer.echo(f"{name:16s} {path}")
 
 

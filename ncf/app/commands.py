@@ -1,9 +1,16 @@
 """The bodies of the commands that combine several stages (the CLI parses and prints; these do
-the work and are usable from Python as they are)."""
+the work and are usable from Python as they are).
+
+``ncf estimate``, ``ncf detect`` and ``ncf visualize`` take one :class:`EstimateJob`; each reads
+its input once and hands it down the data path (image → detection → zoom → method → pose → CSV or
+JSON), never back up.
+"""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +26,57 @@ from ncf.inference.estimate import PoseEstimate, PoseEstimator
 from ncf.inference.split import split_depth_range
 from ncf.methods.detector import TrainedDetector
 from ncf.methods.registry import load_estimator
+
+Progress = Callable[[int, int], None]
+"""Called with (done, in all) after each image."""
+
+
+def _quiet(done: int, total: int) -> None:
+    """A progress callback that shows nothing."""
+
+
+@dataclass(frozen=True)
+class EstimateJob:
+    """What ``ncf estimate``, ``ncf detect`` and ``ncf visualize`` are asked to do: the runs,
+    the input (a BOP split, one view of it, or one image file) and where the results go.
+
+    The input is ``dataset`` (with ``split``; ``scene_id`` and ``im_id`` for one view) or
+    ``image`` (with ``K``).
+    """
+
+    runs: tuple[Path, ...]
+    """Run folders of ``ncf train`` (one per object, or a multi-object run, and a detector run
+    for zoom mode); ``detect`` and ``visualize`` use the first."""
+    out: Path | None = None
+    """The results CSV of a split, the JSON of an image, the detections JSON of ``detect``, or
+    the folder of ``visualize``'s pictures."""
+    dataset: Path | None = None
+    split: str = "test"
+    scene_id: int | None = None
+    im_id: int | None = None
+    targets: Path | None = None
+    """Targets file (default: DATASET/test_targets_bop19.json)."""
+    image: Path | None = None
+    K: np.ndarray | None = None
+    """Intrinsics (3, 3) of ``image``, pixels."""
+    obj_id: int | None = None
+    """The object of ``image`` or of the view (default: the runs' first)."""
+    box: tuple[float, float, float, float] | None = None
+    """Zoom-mode runs on ``image``: the object's box x, y, w, h px (default: the detector's)."""
+    depth_range: tuple[float, float] | None = None
+    """(near, far) camera Z to search, mm (default: the run's or the split's)."""
+    detections: str | None = None
+    """Zoom-mode runs on a split: a BOP detections JSON or ``gt`` (default: the detector run)."""
+    correspondences: Path | None = None
+    """Folder to save each target's correspondences in (for ``ncf analyze``)."""
+    overlay: Path | None = None
+    """PNG of ``image`` with the pose drawn."""
+    strict: bool = False
+    """Refuse a dataset whose models differ from the runs'."""
+    device: str = "auto"
+    config: InferenceConfig | None = None
+    zoom: dict[str, float] | None = None
+    """Test-time zoom settings in place of the runs' (:func:`load_estimator`)."""
 
 
 def load_runs(
@@ -44,16 +102,6 @@ def load_runs(
     if not estimators and detector is None:
         raise DataError("--run", None, "no run given")
     return estimators, detector
-
-
-def load_estimators(
-    runs: list[Path], device: str = "auto", config: InferenceConfig | None = None
-) -> dict[int, PoseEstimator]:
-    """The pose estimators of :func:`load_runs` (a detector among the runs is refused)."""
-    estimators, detector = load_runs(runs, device, config)
-    if detector is not None:
-        raise DataError(detector.run.path, None, "a detector run, not a pose estimator")
-    return estimators
 
 
 def detection_source(spec: str | None, dataset: BopDataset | None, split: str,
@@ -105,62 +153,34 @@ def pose_json(obj_id: int, estimates: list[PoseEstimate]) -> dict:
     return {"obj_id": obj_id, **entry(estimates[0]), "estimates": [entry(e) for e in estimates]}
 
 
-def estimate_image(estimator: PoseEstimator, image: Path, K: np.ndarray, obj_id: int,
-                   json_out: Path, overlay: Path | None = None,
-                   depth_range: tuple[float, float] | None = None,
-                   boxes: list[Detection] | tuple = ()) -> list[PoseEstimate]:  # fmt: skip
-    """Estimates ``obj_id`` in one image; writes the JSON (and the overlay PNG, drawn with the
-    run's own copy of the model) only when everything succeeded."""
-    from ncf.viz.overlay import pose_overlay
-
-    rgb = read_rgb(image)
-    estimates = estimator.estimate(rgb, K, obj_id, depth_range=depth_range, boxes=boxes)
-    picture = None
-    if overlay is not None:
-        best = estimates[0]
-        pose = (best.cam_R_obj, best.cam_t_obj) if best.has_pose else None
-        picture = pose_overlay(rgb, estimator.run.load_model(obj_id), K, pose)
-    write_text(json_out, json.dumps(pose_json(obj_id, estimates), indent=1))
-    if picture is not None:
-        write_rgb(overlay, picture)
-    return estimates
-
-
-def visualize_view(estimator: PoseEstimator, out: Path, dataset: Path, split: str,
-                   scene_id: int, im_id: int, obj_id: int | None = None,
-                   depth_range: tuple[float, float] | None = None):  # fmt: skip
-    """The pictures of one estimate on a dataset view (GT drawn too); zoom-mode runs look
-    through the GT box. Returns :class:`ncf.viz.figures.Figures`."""
+def visualize(job: EstimateJob):
+    """``ncf visualize``: the pictures of one estimate of the run ``job.runs[0]`` into the
+    folder ``job.out``, on the dataset view (``job.scene_id``, ``job.im_id``; GT drawn too,
+    zoom-mode runs look through the GT box) or on ``job.image``. Returns
+    :class:`ncf.viz.figures.Figures`."""
     from ncf.viz.figures import write_figures
 
-    data = BopDataset(dataset)
-    scene = data.scene(split, scene_id)
-    if im_id not in scene.camera:
-        raise DataError(scene.path / "scene_camera.json", f'"{im_id}"', "no such image")
-    rgb = scene.load_rgb(im_id)
-    if rgb is None:
-        raise DataError(scene.path / "rgb", None, f"image {im_id} not found")
-    obj_id = estimator.obj_ids[0] if obj_id is None else obj_id
-    gts = [g for g in (scene.gt or {}).get(im_id, []) if g.obj_id == obj_id]
-    gt = (gts[0].cam_R_obj, gts[0].cam_t_obj) if gts else None
-    near_far = depth_range or split_depth_range(data, split)
-    boxes = []
-    if estimator.needs_boxes:
-        found = GtDetections(data, split).detect(scene_id, im_id, rgb, scene.camera[im_id].K)[0]
-        boxes = [d for d in found if d.obj_id == obj_id]
-    return write_figures(estimator, rgb, scene.camera[im_id].K, obj_id, out,
-                         estimator.run.load_model(obj_id), gt, near_far, boxes)  # fmt: skip
-
-
-def visualize_image(estimator: PoseEstimator, out: Path, image: Path, K: np.ndarray,
-                    obj_id: int | None = None, depth_range: tuple[float, float] | None = None,
-                    boxes: list[Detection] | tuple = ()):  # fmt: skip
-    """The pictures of one estimate on an image file."""
-    from ncf.viz.figures import write_figures
-
-    obj_id = estimator.obj_ids[0] if obj_id is None else obj_id
-    return write_figures(estimator, read_rgb(image), K, obj_id, out,
-                         estimator.run.load_model(obj_id), None, depth_range, boxes)  # fmt: skip
+    estimator = load_estimator(job.runs[0], device=job.device, config=job.config)
+    obj_id = estimator.obj_ids[0] if job.obj_id is None else job.obj_id
+    gt, near_far, boxes = None, job.depth_range, []
+    if job.dataset is None:
+        rgb, K = read_rgb(job.image), job.K
+    else:
+        data = BopDataset(job.dataset)
+        scene = data.scene(job.split, job.scene_id)
+        if job.im_id not in scene.camera:
+            raise DataError(scene.path / "scene_camera.json", f'"{job.im_id}"', "no such image")
+        rgb, K = scene.load_rgb(job.im_id), scene.camera[job.im_id].K
+        if rgb is None:
+            raise DataError(scene.path / "rgb", None, f"image {job.im_id} not found")
+        gts = [g for g in (scene.gt or {}).get(job.im_id, []) if g.obj_id == obj_id]
+        gt = (gts[0].cam_R_obj, gts[0].cam_t_obj) if gts else None
+        near_far = near_far or split_depth_range(data, job.split)
+        if estimator.needs_boxes:
+            found = GtDetections(data, job.split).detect(job.scene_id, job.im_id, rgb, K)[0]
+            boxes = [d for d in found if d.obj_id == obj_id]
+    return write_figures(estimator, rgb, K, obj_id, job.out, estimator.run.load_model(obj_id),
+                         gt, near_far, boxes)  # fmt: skip
 
 
 def analyze(dataset: Path, results: list[Path], out: Path, split: str = "test",
@@ -193,85 +213,99 @@ def analyze(dataset: Path, results: list[Path], out: Path, split: str = "test",
     return markdown_table(table), notes
 
 
-def estimate_image_command(estimators: dict[int, PoseEstimator], detector: TrainedDetector | None,
-                           image: Path, K: np.ndarray, obj_id: int | None, json_out: Path,
-                           overlay: Path | None, depth_range: tuple[float, float] | None,
-                           box: tuple[float, float, float, float] | None) -> str:  # fmt: skip
-    """``ncf estimate --image``: the poses of one object in one image (zoom-mode runs look
-    through ``box`` or the detector's boxes); returns the line to print."""
+def estimate(job: EstimateJob, progress: Progress = _quiet) -> list[str]:
+    """``ncf estimate``: the poses of one object in ``job.image`` (→ the JSON ``job.out``, and
+    ``job.overlay``) or a BOP19 results CSV ``job.out`` for every target of ``job.split``;
+    returns the lines to print (warnings first)."""
+    estimators, detector = load_runs(list(job.runs), job.device, job.config, job.zoom)
     if not estimators:
         raise DataError("--run", None, "no pose estimation run given")
-    obj = min(estimators) if obj_id is None else obj_id
+    if job.image is not None:
+        return [_estimate_image(job, estimators, detector)]
+    return _estimate_dataset(job, estimators, detector, progress)
+
+
+def _estimate_image(job: EstimateJob, estimators: dict[int, PoseEstimator],
+                    detector: TrainedDetector | None) -> str:  # fmt: skip
+    """The image read once → its boxes (``job.box`` or the detector's, for zoom-mode runs) →
+    the estimates → the JSON (and the overlay PNG, drawn with the run's own copy of the model),
+    written only when everything succeeded."""
+    from ncf.viz.overlay import pose_overlay
+
+    obj = min(estimators) if job.obj_id is None else job.obj_id
     if obj not in estimators:
         raise DataError("--obj-id", None, f"no run knows obj_id {obj}")
     estimator = estimators[obj]
+    if estimator.needs_boxes and job.box is None and detector is None:
+        raise DataError("--box", None, "a zoom-mode run needs --box or a detector --run")
+    rgb = read_rgb(job.image)
     boxes: list[Detection] = []
     if estimator.needs_boxes:
-        if box is not None:
-            boxes = [Detection(0, 0, obj, box)]
-        elif detector is not None:
-            boxes = [d for d in detector.boxes(read_rgb(image)) if d.obj_id == obj]
+        if job.box is not None:
+            boxes = [Detection(0, 0, obj, job.box)]
         else:
-            raise DataError("--box", None, "a zoom-mode run needs --box or a detector --run")
-    found = estimate_image(estimator, image, K, obj, json_out, overlay, depth_range, boxes)
+            boxes = [d for d in detector.boxes(rgb) if d.obj_id == obj]
+    found = estimator.estimate(rgb, job.K, obj, depth_range=job.depth_range, boxes=boxes)
     best = found[0]
+    picture = None
+    if job.overlay is not None:
+        pose = (best.cam_R_obj, best.cam_t_obj) if best.has_pose else None
+        picture = pose_overlay(rgb, estimator.run.load_model(obj), job.K, pose)
+    write_text(job.out, json.dumps(pose_json(obj, found), indent=1))
+    if picture is not None:
+        write_rgb(job.overlay, picture)
     status = f"{best.num_inliers} inliers" if best.has_pose else best.reason
-    return f"obj {obj}: {status} in {best.timings.get('total', 0):.2f} s → {json_out}"
+    return f"obj {obj}: {status} in {best.timings.get('total', 0):.2f} s → {job.out}"
 
 
-def estimate_dataset(estimators: dict[int, PoseEstimator], detector: TrainedDetector | None,
-                     dataset: Path, split: str, out: Path, targets: Path | None,
-                     depth_range: tuple[float, float] | None, detections: str | None,
-                     correspondences: Path | None, strict: bool, progress,
-                     ) -> list[str]:  # fmt: skip
-    """``ncf estimate --dataset``: a BOP19 results CSV for the split's targets; returns the
-    lines to print (warnings first)."""
+def _estimate_dataset(job: EstimateJob, estimators: dict[int, PoseEstimator],
+                      detector: TrainedDetector | None, progress: Progress) -> list[str]:
+    """The dataset opened once → its models checked against the runs' → the detection source
+    → :func:`ncf.inference.split.estimate_split` → the CSV."""
     from ncf.inference.split import estimate_split
 
-    if not estimators:
-        raise DataError("--run", None, "no pose estimation run given")
-    data = BopDataset(dataset)
+    data = BopDataset(job.dataset)
     lines = []
     for obj in sorted(estimators):
-        warning = check_model(estimators[obj], data, obj, strict)
+        warning = check_model(estimators[obj], data, obj, job.strict)
         if warning:
             lines.append(f"warning: {warning}")
-    source = detection_source(detections, data, split, set(estimators), detector)
-    summary = estimate_split(estimators, dataset, split, out, targets, depth_range,
-                             correspondences, progress, source)  # fmt: skip
+    source = detection_source(job.detections, data, job.split, set(estimators), detector)
+    summary = estimate_split(estimators, data, job.split, job.out, job.targets, job.depth_range,
+                             job.correspondences, progress, source)  # fmt: skip
     resumed = f" ({summary.skipped_images} done before)" if summary.skipped_images else ""
     lines.append(f"{summary.estimates} estimates for {summary.images} images{resumed}, "
-                 f"median {summary.seconds_per_image:.2f} s per image → {out}")  # fmt: skip
+                 f"median {summary.seconds_per_image:.2f} s per image → {job.out}")  # fmt: skip
     return lines
 
 
-def detect(run: Path, out: Path, dataset: Path | None, split: str, image: Path | None,
-           device: str = "auto", progress=lambda done, total: None,
-           config: InferenceConfig | None = None) -> tuple[int, int]:  # fmt: skip
-    """``ncf detect``: BOP detections of a detector run for every image of a split (or one
-    image, as scene 0, image 0) into ``out``; returns (detections, images)."""
+def detect(job: EstimateJob, progress: Progress = _quiet) -> tuple[int, int]:
+    """``ncf detect``: BOP detections of the detector run ``job.runs[0]`` for every image of
+    ``job.split`` (or ``job.image``, as scene 0, image 0) into ``job.out``; returns
+    (detections, images)."""
     from ncf.bop.detections import save_detections
 
-    detector = load_estimator(run, device=device, config=config)
+    run = job.runs[0]
+    detector = load_estimator(run, device=job.device, config=job.config)
     if not isinstance(detector, TrainedDetector):
         raise DataError(run, None, "not a detector run (`ncf train --method detector`)")
     found: list[Detection] = []
-    if image is not None:
-        found = detector.boxes(read_rgb(image))
-        save_detections(out, found)
+    if job.image is not None:
+        found = detector.boxes(read_rgb(job.image))
+        save_detections(job.out, found)
         return len(found), 1
-    data = BopDataset(dataset)
-    views = [(s, i) for s in data.scene_ids(split) for i in data.scene(split, s).im_ids]
+    data = BopDataset(job.dataset)
+    views = [(s, i) for s in data.scene_ids(job.split) for i in data.scene(job.split, s).im_ids]
     scene = None
     for done, (scene_id, im_id) in enumerate(views, start=1):
         if scene is None or scene.scene_id != scene_id:
-            scene = data.scene(split, scene_id)
+            scene = data.scene(job.split, scene_id)
         rgb = scene.load_rgb(im_id)
         if rgb is None:
             raise DataError(scene.path / "rgb", None, f"image {im_id} not found")
         found += detector.boxes(rgb, scene_id, im_id)
         progress(done, len(views))
-    save_detections(out, found)
+    save_detections(job.out, found)
     return len(found), len(views)
 
 

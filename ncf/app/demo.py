@@ -103,14 +103,14 @@ def run_demo(
     detector_paths = [r.path for r in runs.get("detector", [])]
     _, detector = load_runs(detector_paths) if detector_paths else ({}, None)
     if detector is not None:
-        from ncf.app.commands import detect
+        from ncf.app.commands import EstimateJob, detect
         from ncf.config import InferenceConfig
         from ncf.methods.detector import TARGETED_THRESHOLD
 
         # the boxes the pose rows look through: every peak, the best inst_count per target
         boxes = out / "detections" / f"detector_demo-{split}.json"
-        detect(detector.run.path, boxes, data, split, None,
-               config=InferenceConfig(detection_threshold=TARGETED_THRESHOLD))  # fmt: skip
+        detect(EstimateJob((detector.run.path,), boxes, dataset=data, split=split,
+                           config=InferenceConfig(detection_threshold=TARGETED_THRESHOLD)))
         summary = evaluate_detections_to_folder(data, boxes, out / "eval" / "detector", split,
                                                 targets)  # fmt: skip
         say("   " + summary.replace("\n", "\n   "))

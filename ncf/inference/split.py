@@ -114,7 +114,7 @@ def _rows(scene_id: int, im_id: int, obj_id: int, estimates: list[PoseEstimate])
 
 def estimate_split(
     estimators: dict[int, PoseEstimator],
-    dataset_root: str | Path,
+    dataset_root: str | Path | BopDataset,
     split: str,
     out_csv: str | Path,
     targets_file: str | Path | None = None,
@@ -127,12 +127,13 @@ def estimate_split(
 
     Args:
         estimators: obj_id → the :class:`PoseEstimator` that knows it.
+        dataset_root: the BOP dataset's folder, or the dataset already open.
         detections: where zoom-mode estimators get their boxes (required when one needs them).
         depth_range: (near, far) mm; default :func:`split_depth_range`.
         correspondences_dir: also save each target's correspondences for ``ncf analyze``.
         progress: called with (images done, images in all) after each image.
     """
-    dataset = BopDataset(dataset_root)
+    dataset = dataset_root if isinstance(dataset_root, BopDataset) else BopDataset(dataset_root)
     out_csv = Path(out_csv)
     targets = [t for t in split_targets(dataset, split, targets_file and Path(targets_file))
                if t.obj_id in estimators]  # fmt: skip
