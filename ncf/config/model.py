@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Literal
 
 from ncf.config.bounds import POSITIVE, Bounds, at_least, bounded
 
@@ -119,6 +120,10 @@ class DetectorConfig:
     """At most this many detections per object and image."""
     sigma: float = 0.12
     """The target heatmap's Gaussian: sigma = this × the box diagonal (and ≥ one cell)."""
+    backbone: Literal["hourglass", "efficientnet-lite0"] = "hourglass"
+    """The features: the pose networks' stacked hourglass from scratch (the paper's F), or
+    EfficientNet-Lite0 from ImageNet weights (`ncf pretrained`) with a feature pyramid, a
+    deviation from the paper for photographs (docs/network.md)."""
 
 
 @dataclass(frozen=True)
@@ -168,6 +173,9 @@ PRESETS: dict[str, ModelConfig] = {
     "zoom-96": dataclasses.replace(_ZOOM, zoom=ZoomConfig(size=96)),
     "zoom-96-large": dataclasses.replace(_ZOOM_LARGE, zoom=ZoomConfig(size=96)),
     "detector": ModelConfig(encoder=_ZOOM_ENCODER, detector=DetectorConfig()),
+    "detector-lite0": ModelConfig(
+        encoder=_ZOOM_ENCODER, detector=DetectorConfig(backbone="efficientnet-lite0")
+    ),
     "detector-tiny": ModelConfig(
         encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),
         detector=DetectorConfig(width=96, height=72),

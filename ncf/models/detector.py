@@ -1,5 +1,5 @@
-"""The 2D detection stage: CenterNet's idea on the stacked hourglass F, one network for all
-objects of a dataset.
+"""The 2D detection stage: CenterNet's idea on the stacked hourglass F (or on ImageNet features,
+:mod:`ncf.models.pyramid`), one network for all objects of a dataset.
 
 At stride 4 the head predicts, per object, a heatmap whose peaks are box centres, and per cell a
 box size (log width, log height, pixels of the network's input) and the centre's sub-cell offset.
@@ -18,6 +18,7 @@ from torch import nn
 from ncf.config import ModelConfig
 from ncf.models.hourglass import StackedHourglass
 from ncf.models.losses import LossTerms
+from ncf.models.pyramid import LiteFeaturePyramid
 
 STRIDE = 4
 PRIOR = 0.1
@@ -40,8 +41,11 @@ class Detector(nn.Module):
     def __init__(self, cfg: ModelConfig, num_objects: int) -> None:
         super().__init__()
         self.cfg, self.num_objects = cfg, num_objects
-        self.encoder = StackedHourglass(cfg.encoder)
         c = cfg.encoder.channels
+        if cfg.detector is not None and cfg.detector.backbone == "efficientnet-lite0":
+            self.encoder = LiteFeaturePyramid(c, cfg.encoder.norm_groups)
+        else:
+            self.encoder = StackedHourglass(cfg.encoder)
         self.head = nn.Sequential(nn.Conv2d(c, c, 3, padding=1), nn.ReLU(),
                                   nn.Conv2d(c, num_objects + 4, 1))  # fmt: skip
         with torch.no_grad():

@@ -28,6 +28,7 @@ from ncf.methods.base import Method, Targets, resolve_precision
 from ncf.methods.registry import method_of, resolve_device
 from ncf.methods.zoom import sphere_box_ratio
 from ncf.models.losses import LossTerms
+from ncf.models.pyramid import require_imagenet, start_from_imagenet
 from ncf.runs import (
     CONFIG,
     STATE,
@@ -240,6 +241,8 @@ def _train(cfg: TrainConfig, resume: bool, progress: Callable[[StepLog], None],
     model_cfg = dataclasses.replace(model_cfg, loss=cfg.loss)
     method = method_of(cfg.method, model_cfg)
     check_objects(cfg, method.multi_object)
+    if initial is None and not (resume and (Path(cfg.out) / STATE).is_file()):
+        require_imagenet(model_cfg)  # before the data preparation, which can take long
     augmentation = cfg.augmentation if cfg.augment else False
     dataset = method.dataset(cfg, cfg.split, model_cfg, augmentation, cfg.seed,
                              lambda done, total: prepare(cfg.split, done, total))  # fmt: skip
@@ -263,6 +266,8 @@ def _train(cfg: TrainConfig, resume: bool, progress: Callable[[StepLog], None],
     elif initial is not None:
         load_weights(model, initial, Path(cfg.init_from) / WEIGHTS,
                      against=f"this run's network (--preset {cfg.preset})")  # fmt: skip
+    else:
+        start_from_imagenet(model)  # where the network has ImageNet features, e.g. a detector
     net = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
     targets = Targets.of(dataset, device)
     if rank == 0:

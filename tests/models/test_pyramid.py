@@ -1,0 +1,72 @@
+"""ImageNet features for the detector: shapes, frozen batch-norm statistics, and a training run
+that starts from the weights file (a stand-in here: the real one is fetched by `ncf pretrained`)."""
+
+import pytest
+import torch
+from safetensors.torch import load_file, save_file
+
+from ncf.config import TrainConfig, preset
+from ncf.errors import DataError
+from ncf.models.detector import Detector
+from ncf.models.efficientnet import EfficientNetLite0
+from ncf.models.pretrained import pretrained_path
+from ncf.models.pyramid import LiteFeaturePyramid, start_from_imagenet
+from ncf.training.loop import train
+
+
+@pytest.mark.parametrize(("height", "width"), [(144, 192), (100, 130)])
+def test_the_pyramid_gives_one_map_at_stride_four(height, width):
+    net = LiteFeaturePyramid(channels=32, groups=8).eval()
+    (features,) = net(torch.zeros(2, 3, height, width))
+    assert features.shape == (2, 32, -(-height // 4), -(-width // 4))
+
+
+@pytest.mark.parametrize("call_train", [True, False])
+def test_the_backbones_batch_norm_statistics_stay_frozen_while_it_trains(call_train):
+    net = LiteFeaturePyramid(channels=16, groups=8)
+    if call_train:
+        net.eval().train()
+    norm = net.backbone._bn0
+    before = norm.running_mean.clone()
+    net(torch.randn(2, 3, 64, 64))
+    assert torch.equal(norm.running_mean, before) and not norm.training
+    assert norm.weight.requires_grad  # its scale and shift still learn
+    assert net.smooth.training
+
+
+def _fake_imagenet_weights() -> dict[str, torch.Tensor]:
+    torch.manual_seed(3)
+    state = EfficientNetLite0().state_dict()
+    path = pretrained_path()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_file({k: v.contiguous() for k, v in state.items()}, str(path))
+    return state
+
+
+def test_a_new_detector_starts_from_the_imagenet_weights_and_a_missing_file_is_one_error(
+    toy_root, tmp_path
+):
+    cfg = TrainConfig(str(toy_root), "test", (1, 2), str(tmp_path / "run"), method="detector",
+                      preset="detector-lite0", steps=1, batch_size=2, lr=1e-12,
+                      optimizer="adam", checkpoint_every=1)  # fmt: skip
+    path = pretrained_path()
+    path.unlink(missing_ok=True)
+    with pytest.raises(DataError, match="ncf pretrained"):
+        train(cfg)
+    assert not (tmp_path / "run").exists()  # refused before anything was written
+    state = _fake_imagenet_weights()
+    try:
+        train(cfg)
+        weights = load_file(str(tmp_path / "run" / "weights.safetensors"))
+    finally:
+        path.unlink()
+    for key in ("_conv_stem.weight", "_blocks.10._depthwise_conv.weight", "_bn0.running_var"):
+        assert torch.allclose(weights[f"encoder.backbone.{key}"], state[key], atol=1e-6), key
+    assert not any(k.startswith("encoder.backbone._fc") for k in weights)
+
+
+def test_networks_without_imagenet_features_are_left_alone():
+    detector = Detector(preset("detector-tiny"), 2)
+    before = {k: v.clone() for k, v in detector.state_dict().items()}
+    assert not start_from_imagenet(detector)
+    assert all(torch.equal(v, before[k]) for k, v in detector.state_dict().items())
