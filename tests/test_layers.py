@@ -99,6 +99,6 @@ def test_only_the_run_module_knows_the_run_folder_files():
     for name, path in modules().items():
         text = path.read_text(encoding="utf-8")
         names = ('"state.safetensors"', '"weights.safetensors"')
-        if name != "ncf.runs" and any(n in text for n in names):
+        if name != "ncf.runs.folder" and any(n in text for n in names):
             offenders.append(name)
     assert offenders == []

@@ -14,493 +14,60 @@ A run folder is self-contained: copied to another machine, it estimates, draws o
 resumes training without its training dataset. Runs kept side by side may instead share one
 models folder (:meth:`Run.share_models`; config.json's ``models`` names it relative to the run),
 as the shipped weights do, which then hold each model once. Weights and state are
-safetensors: loading never unpickles anything. This module is the only one that knows the layout.
+safetensors: loading never unpickles anything. This package is the only one that knows the layout.
+
+The modules: :mod:`~ncf.runs.folder` (the folder: :class:`Run`), :mod:`~ncf.runs.state` (the
+training state), :mod:`~ncf.runs.records` (log.csv, val.csv), :mod:`~ncf.runs.resume` (what
+resuming may change) and :mod:`~ncf.runs.weights` (float16 storage); their public names are
+re-exported here, ``from ncf.runs import Run`` being the way in.
 """
 
-from __future__ import annotations
-
-import functools
-import hashlib
-import json
-import os
-import shutil
-from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
-from typing import Any
-
-import numpy as np
-import torch
-from safetensors import safe_open
-from safetensors.torch import load_file, save_file
-
-from ncf.bop import ModelInfo, load_models_info, model_filename, save_models_info
-from ncf.bop.files import atomic_path, write_text
-from ncf.bop.ply import read_ply
-from ncf.config import (
-    ModelConfig,
-    TrainConfig,
-    ZoomConfig,
-    model_config_from_dict,
-    upgrade_train_dict,
+from ncf.runs.folder import (
+    CONFIG,
+    FORMAT,
+    OBJECTS,
+    SHIPPED_MODELS,
+    STATE,
+    TEST_DEFAULTS,
+    WEIGHTS,
+    Run,
+    RunObject,
+    is_run_folder,
+    vertices_digest,
 )
-from ncf.config.bounds import bounds_of
-from ncf.errors import DataError
-from ncf.geometry.mesh import Mesh
-from ncf.runs.state import TrainingState
-from ncf.runs.state import load_weights as load_weights  # the run folder's API too
-
-CONFIG, WEIGHTS, STATE = "config.json", "weights.safetensors", "state.safetensors"
-OBJECTS = "objects"
-SHIPPED_MODELS = Path(__file__).resolve().parents[1] / "weights" / OBJECTS
-"""The models folder that the runs shipped in the package share."""
-FORMAT = 2
-"""config.json's ``format``; runs of earlier versions are refused with a clear message."""
-
-
-def vertices_digest(mesh: Mesh) -> str:
-    """A short hash of a model's vertices (float32, mm): the same model in another dataset has
-    the same digest."""
-    return hashlib.sha256(np.ascontiguousarray(mesh.vertices, np.float32).tobytes()).hexdigest()[
-        :16
-    ]
-
-
-@dataclass(frozen=True)
-class RunObject:
-    """What inference needs of one of a run's objects (mm).
-
-    Attributes:
-        obj_id: the object's id in the training dataset.
-        coord_centre, coord_half: (3,) the network predicts (y − centre) / half.
-        depth_range: (near, far) the camera-Z range of the object in the training images,
-            widened by its radius: the default query range of full-image inference.
-        digest: :func:`vertices_digest` of the training model.
-        box_ratio: the median, over the training instances, of the bounding sphere's projected
-            radius over half the diagonal of the GT box (bbox_obj): a box's diagonal then gives
-            the object's distance (zoom mode).
-    """
-
-    obj_id: int
-    coord_centre: tuple[float, float, float]
-    coord_half: tuple[float, float, float]
-    depth_range: tuple[float, float]
-    digest: str
-    box_ratio: float
-
-
-@dataclass(frozen=True)
-class Run:
-    """A run folder, read (:meth:`read`) or about to be written (:meth:`create`)."""
-
-    path: Path
-    method: str
-    model: ModelConfig
-    train: dict[str, Any]
-    """The resolved training config (``TrainConfig`` as a dict)."""
-    objects: dict[int, RunObject]
-    models: str = OBJECTS
-    """The run's BOP models folder, relative to the run folder: its own ``objects`` or, after
-    :meth:`share_models`, one shared with runs beside it (e.g. ``../objects``)."""
-
-    # -- reading ------------------------------------------------------------------------------
-
-    @classmethod
-    def read(cls, path: str | Path) -> Run:
-        """Reads RUN/config.json; DataError naming the file and field when it is not a run."""
-        path = Path(path)
-        config = path / CONFIG
-        if not config.is_file():
-            raise DataError(config, None, "not found (is this a run folder of `ncf train`?)")
-        try:
-            content = json.loads(config.read_text(encoding="utf-8"))
-        except (ValueError, UnicodeDecodeError) as error:
-            raise DataError(config, None, f"not JSON ({error})") from None
-        if not isinstance(content, dict):
-            raise DataError(config, None, "not a run config (expected a JSON object)")
-        if content.get("format") != FORMAT:
-            why = f"format {content.get('format')!r}, this version reads {FORMAT}: retrain"
-            raise DataError(config, "format", why)
-        field = "model"
-        try:
-            model = model_config_from_dict(content["model"])
-            field = "objects"
-            objects = {
-                int(key): RunObject(
-                    obj_id=int(key),
-                    coord_centre=_triple(value["coord_centre"]),
-                    coord_half=_triple(value["coord_half"]),
-                    depth_range=_pair(value["depth_range"]),
-                    digest=str(value["digest"]),
-                    box_ratio=float(value["box_ratio"]),
-                )
-                for key, value in content["objects"].items()
-            }
-            field = "method"
-            method, train = str(content["method"]), upgrade_train_dict(content["train"])
-        except (KeyError, TypeError, ValueError, AttributeError) as error:
-            raise DataError(config, field, f"not a run config ({error!r})") from None
-        if not objects:
-            raise DataError(config, "objects", "empty")
-        models = content.get("models", OBJECTS)
-        if not isinstance(models, str) or not models or Path(models).is_absolute():
-            raise DataError(config, "models", f"{models!r} is not a path relative to the run")
-        return cls(path, method, model, train, objects, models)
-
-    @property
-    def obj_ids(self) -> tuple[int, ...]:
-        return tuple(sorted(self.objects))
-
-    @functools.cached_property
-    def models_folder(self) -> Path:
-        """The folder ``models`` names; for a run that shares one (a shipped run) copied to
-        where that folder is not, the shipped runs' own (:data:`SHIPPED_MODELS`) when it holds
-        the run's models (the same vertices digests)."""
-        named = self.path / self.models
-        if self.models == OBJECTS or (named / "models_info.json").is_file():
-            return named
-        if self._models_in(SHIPPED_MODELS):
-            return SHIPPED_MODELS
-        return named
-
-    def _models_in(self, folder: Path) -> bool:
-        """Whether ``folder`` holds every model of the run, by their vertices digests."""
-        if not (folder / "models_info.json").is_file():
-            return False
-        paths = {obj_id: folder / model_filename(obj_id) for obj_id in self.objects}
-        return all(
-            path.is_file() and vertices_digest(read_ply(path)) == self.objects[obj_id].digest
-            for obj_id, path in paths.items()
-        )
-
-    def models_info(self) -> dict[int, ModelInfo]:
-        """The run's objects' models_info (diameter, bounding box, symmetries)."""
-        infos = load_models_info(self.models_folder / "models_info.json")
-        missing = sorted(set(self.objects) - set(infos))
-        if missing:
-            raise DataError(self.models_folder / "models_info.json", None,
-                            f"no entry for obj_id {missing[0]} of the run")  # fmt: skip
-        return {obj_id: infos[obj_id] for obj_id in self.obj_ids}
-
-    def model_path(self, obj_id: int) -> Path:
-        return self.models_folder / model_filename(obj_id)
-
-    def load_model(self, obj_id: int) -> Mesh:
-        """The training model of ``obj_id`` (a copy in the run's models folder)."""
-        if obj_id not in self.objects:
-            raise DataError(self.path / CONFIG, "objects", f"no obj_id {obj_id} in this run")
-        return read_ply(self.model_path(obj_id))
-
-    def weights(self) -> dict[str, torch.Tensor]:
-        """The model's tensors from weights.safetensors (nothing is unpickled)."""
-        return _load_safetensors(self.path / WEIGHTS, "weights")
-
-    def trained_steps(self) -> int | None:
-        """The step the weights were saved at (their metadata), None if unknown."""
-        try:
-            with safe_open(str(self.path / WEIGHTS), "pt") as f:
-                step = (f.metadata() or {}).get("step")
-        except Exception:  # a missing or foreign file: weights() reports it
-            return None
-        return int(step) if step is not None and str(step).isdigit() else None
-
-    # -- writing ------------------------------------------------------------------------------
-
-    @classmethod
-    def create(
-        cls, path: str | Path, method: str, model: ModelConfig, train: dict[str, Any],
-        objects: dict[int, RunObject], infos: dict[int, ModelInfo],
-        model_files: dict[int, Path],
-    ) -> Run:  # fmt: skip
-        """Writes config.json and the objects folder (models copied, with a texture file next
-        to a model when it has one) and returns the run."""
-        path = Path(path)
-        run = cls(path, method, model, train, objects)
-        folder = path / OBJECTS
-        folder.mkdir(parents=True, exist_ok=True)
-        for obj_id, source in model_files.items():
-            with atomic_path(folder / model_filename(obj_id)) as tmp:
-                shutil.copyfile(source, tmp)
-            texture = read_ply(source).texture_file
-            if texture is not None and texture.is_file():
-                with atomic_path(folder / texture.name) as tmp:
-                    shutil.copyfile(texture, tmp)
-        save_models_info(folder / "models_info.json", infos)
-        run.write_config()
-        return run
-
-    def write_config(self) -> None:
-        content = {
-            "format": FORMAT,
-            "method": self.method,
-            "model": asdict(self.model),
-            "train": self.train,
-            "objects": {str(k): asdict(v) for k, v in sorted(self.objects.items())},
-        }
-        if self.models != OBJECTS:
-            content["models"] = self.models
-        write_text(self.path / CONFIG, json.dumps(content, indent=1, sort_keys=True))
-
-    def with_test_defaults(self, **changes: float | int) -> Run:
-        """The run with other test-time defaults of its zoom (:data:`TEST_DEFAULTS`: a
-        setting chosen after training, on a tuning split), written to config.json; returns
-        the run as it now reads. ValueError as :meth:`with_test_time`."""
-        changed = self.with_test_time(**changes)
-        changed.write_config()
-        return changed
-
-    def with_test_time(self, **changes: float | int) -> Run:
-        """The run with other test-time settings of its zoom (:data:`TEST_DEFAULTS`), in
-        memory only (one estimate's). ValueError for a full-image run, a field that is not a
-        test-time setting, a value out of the field's bounds, or the ray band on a run that is
-        not NCF's."""
-        if self.model.zoom is None:
-            raise ValueError(f"{self.path}: a full-image run has no zoom defaults")
-        unknown = sorted(set(changes) - TEST_DEFAULTS)
-        if unknown:
-            raise ValueError(f"{unknown[0]} is not a test-time default; choose from "
-                             f"{', '.join(sorted(TEST_DEFAULTS))}")  # fmt: skip
-        if "ray_band" in changes and self.method != "ncf":
-            raise ValueError(f"{self.path}: the ray band is NCF's, this is a {self.method} run")
-        for name, value in changes.items():
-            number = isinstance(value, (int, float)) and not isinstance(value, bool)
-            problem = bounds_of(ZoomConfig, name).problem(value) if number else "must be a number"
-            if problem:
-                raise ValueError(f"{name} {problem}" if number else f"{name} {problem}, "
-                                 f"got {value!r}")  # fmt: skip
-        zoom = replace(self.model.zoom, **changes)
-        return replace(self, model=replace(self.model, zoom=zoom))
-
-    def share_models(self, folder: str | Path) -> Run:
-        """Moves the run's models (each file of its models folder, models_info.json's entries
-        merged) into the BOP models folder ``folder``, which runs beside it may share, and
-        points config.json there; returns the run as it now reads. A file or models_info
-        entry ``folder`` already holds must be identical (DataError naming it otherwise), so
-        runs trained on different versions of a model never share one. Nothing is changed
-        before every check has passed."""
-        folder, own = Path(folder), self.models_folder
-        if folder.resolve() == own.resolve():
-            return self
-        infos = load_models_info(own / "models_info.json")
-        shared_info = folder / "models_info.json"
-        shared = load_models_info(shared_info) if shared_info.is_file() else {}
-        for obj_id, info in infos.items():
-            if obj_id in shared and shared[obj_id].to_json() != info.to_json():
-                raise DataError(shared_info, f'"{obj_id}"', f"differs from {own}'s entry")
-        files = sorted(p for p in own.iterdir() if p.is_file() and p.name != "models_info.json")
-        for file in files:
-            there = folder / file.name
-            if there.exists() and there.read_bytes() != file.read_bytes():
-                raise DataError(there, None, f"differs from {file}: not the run's model")
-        folder.mkdir(parents=True, exist_ok=True)
-        for file in files:
-            if not (folder / file.name).exists():
-                with atomic_path(folder / file.name) as tmp:
-                    shutil.copyfile(file, tmp)
-        save_models_info(shared_info, shared | infos)
-        moved = replace(self, models=Path(os.path.relpath(folder, self.path)).as_posix())
-        moved.write_config()
-        if own.resolve() == (self.path / OBJECTS).resolve():
-            shutil.rmtree(own)
-        return moved
-
-    def save_checkpoint(self, state: TrainingState) -> None:
-        """state.safetensors (:class:`TrainingState`: all that resuming needs, in one atomic
-        file, so a kill between two writes cannot mix steps), then weights.safetensors (the
-        model alone, for inference), each atomically."""
-        with atomic_path(self.path / STATE) as tmp:
-            save_file(state.tensors(), str(tmp))
-        with atomic_path(self.path / WEIGHTS) as tmp:
-            save_file(state.model, str(tmp), metadata={"step": str(state.step)})
-
-    def has_checkpoint(self) -> bool:
-        return (self.path / STATE).is_file()
-
-    def load_state(self) -> TrainingState:
-        """The training state of state.safetensors."""
-        path = self.path / STATE
-        return TrainingState.from_tensors(_load_safetensors(path, "training state"), path)
-
-    def append_csv(self, name: str, row: dict[str, Any]) -> None:
-        """Appends a row to RUN/NAME (log.csv, val.csv), the header first in a new file."""
-        append_csv(self.path / name, row)
-
-    def drop_rows_after(self, name: str, step: int) -> None:
-        """Removes the rows of RUN/NAME past ``step`` (atomically): a run killed after its last
-        checkpoint logged steps that its resumption trains again."""
-        path = self.path / name
-        if not path.is_file():
-            return
-        text = path.read_text(encoding="utf-8")
-        kept = rows_up_to(text, step)
-        if kept != text:
-            write_text(path, kept)
-
-
-def rows_up_to(text: str, step: int) -> str:
-    """The text of a log.csv / val.csv without its rows past ``step`` (the header kept)."""
-    lines = text.splitlines()
-    kept = lines[:1] + [line for line in lines[1:] if float(line.split(",")[0]) <= step]
-    return "\n".join(kept) + "\n" if kept else ""
-
-
-TEST_DEFAULTS = frozenset(f.name for f in fields(ZoomConfig) if f.metadata.get("test_time"))
-"""The fields of a run's ZoomConfig that only inference reads: :meth:`Run.with_test_defaults`
-may change them after training."""
-
-RESUMABLE_CHANGES = frozenset({
-    "out", "dataset", "steps", "epochs", "device", "precision", "workers", "val_split",
-    "val_every", "val_examples", "val_poses", "checkpoint_every", "log_every",
-})  # fmt: skip
-"""Training settings a resumed run may change: where its files are, how long it trains, the
-machine it runs on and how it reports. Any other change would go on from weights trained under
-other settings as if they were this run's."""
-
-
-def kept_test_defaults(model: ModelConfig, path: str | Path) -> ModelConfig:
-    """``model`` with the test-time defaults (:data:`TEST_DEFAULTS`) of the run already in
-    ``path``, if there is one, so that resuming its training keeps what
-    :meth:`Run.with_test_defaults` stored."""
-    if model.zoom is None or not (Path(path) / CONFIG).is_file():
-        return model
-    stored = Run.read(path).model.zoom
-    if stored is None:
-        return model
-    kept = {name: getattr(stored, name) for name in TEST_DEFAULTS}
-    return replace(model, zoom=replace(model.zoom, **kept))
-
-
-def checkpoint_step(path: str | Path) -> int | None:
-    """The step of the training state in run folder ``path``, None without a readable one
-    (resuming reports why)."""
-    try:
-        with safe_open(str(Path(path) / STATE), "pt") as f:
-            return int(f.get_tensor("step"))
-    except Exception:  # a missing or foreign file
-        return None
-
-
-def _filled(stored: Any, default: Any) -> Any:
-    """``stored`` with the settings it lacks (at any depth) taken from ``default``; settings
-    ``default`` does not know (a later version's) are dropped."""
-    if not (isinstance(stored, dict) and isinstance(default, dict)):
-        return stored
-    return {key: _filled(stored.get(key, value), value) for key, value in default.items()}
-
-
-def first_training_change(stored: dict[str, Any], asked: dict[str, Any]
-                          ) -> tuple[str, Any, Any] | None:  # fmt: skip
-    """(dotted key, stored value, asked value) of the first training setting (in key order) that
-    ``asked`` (a ``TrainConfig`` as a dict) changes in ``stored`` (a run's config.json ``train``),
-    beyond :data:`RESUMABLE_CHANGES`; None if none. A setting ``stored`` lacks (a run of an
-    earlier version of ncf) counts as its default, the behaviour that version had; one only
-    ``stored`` has (a later version's) is not compared."""
-    asked = json.loads(json.dumps(asked))  # tuples → lists, as stored
-    stored = upgrade_train_dict(stored)
-    defaults = json.loads(json.dumps(asdict(TrainConfig(dataset="", split="", obj_ids=(), out=""))))
-    stored = _filled(stored, defaults)
-
-    def first_change(old: Any, new: Any, key: str) -> tuple[str, Any, Any] | None:
-        if isinstance(old, dict) and isinstance(new, dict):
-            for name in sorted(old.keys() & new.keys()):
-                change = first_change(old[name], new[name], f"{key}.{name}")
-                if change:
-                    return change
-            return None
-        return None if old == new else (key, old, new)
-
-    for name in sorted((stored.keys() & asked.keys()) - RESUMABLE_CHANGES):
-        change = first_change(stored[name], asked[name], name)
-        if change:
-            return change
-    return None
-
-
-def check_resume(path: str | Path, train: dict[str, Any]) -> None:
-    """DataError naming the first setting of RUN/config.json's training config that ``train``
-    (a ``TrainConfig`` as a dict) changes (:func:`first_training_change`); a folder without a
-    training state (a new run) has nothing to check."""
-    if not (Path(path) / STATE).is_file():
-        return
-    change = first_training_change(Run.read(path).train, train)
-    if change:
-        key, old, new = change
-        raise DataError(Path(path) / CONFIG, f"train.{key}",
-                        f"the run was trained with {old!r}, this call asks for {new!r}: "
-                        "resume with the run's settings or train into a new --out")  # fmt: skip
-
-
-FLOAT16_MAX = float(torch.finfo(torch.float16).max)
-
-
-def store_weights_in_float16(path: str | Path) -> int:
-    """Rewrites RUN/weights.safetensors with its float32 tensors as float16, atomically,
-    keeping its metadata: half the bytes, each value rounded to 11 significant bits (a relative
-    change ≤ 2⁻¹¹; an absolute one ≤ 2⁻²⁵ below float16's normal range, 6.1·10⁻⁵). Inference
-    loads them into the model's float32 parameters as before, so the field changes by that
-    rounding only. A tensor float16 cannot hold (a value beyond ±65504) stays float32, as do
-    integer tensors. Returns the bytes saved (0 for a file already stored so)."""
-    file = Path(path) / WEIGHTS
-    weights = _load_safetensors(file, "weights")
-    with safe_open(str(file), "pt") as f:
-        metadata = f.metadata()
-    halved = {key: v.half() if _fits_float16(v) else v for key, v in weights.items()}
-    saved = sum(
-        (v.element_size() - h.element_size()) * v.numel()
-        for v, h in zip(weights.values(), halved.values(), strict=True)
-    )
-    if saved:
-        with atomic_path(file) as tmp:
-            save_file(halved, str(tmp), metadata=metadata)
-    return saved
-
-
-def _fits_float16(value: torch.Tensor) -> bool:
-    return value.dtype == torch.float32 and (
-        value.numel() == 0 or bool(value.abs().max() <= FLOAT16_MAX)
-    )
-
-
-def is_run_folder(path: str | Path) -> bool:
-    """Whether ``path`` holds a run's config and weights."""
-    return (Path(path) / CONFIG).is_file() and (Path(path) / WEIGHTS).is_file()
-
-
-def append_csv(path: Path, row: dict[str, Any]) -> None:
-    new = not path.is_file()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a", encoding="utf-8") as f:
-        if new:
-            f.write(",".join(row) + "\n")
-        f.write(
-            ",".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in row.values()) + "\n"
-        )
-
-
-def read_csv(path: Path) -> list[dict[str, float]]:
-    """The rows of a log.csv / val.csv as numbers ([] when absent)."""
-    if not path.is_file():
-        return []
-    lines = path.read_text(encoding="utf-8").strip().splitlines()
-    if len(lines) < 2:
-        return []
-    keys = lines[0].split(",")
-    return [dict(zip(keys, (float(v) for v in line.split(",")), strict=True)) for line in lines[1:]]
-
-
-def _load_safetensors(path: Path, what: str) -> dict[str, torch.Tensor]:
-    if not path.is_file():
-        raise DataError(path, None, "not found (is this a run folder of `ncf train`?)")
-    try:
-        return load_file(str(path))
-    except Exception as error:  # safetensors raises its own types for foreign files
-        raise DataError(path, None, f"not a safetensors file, so not {what} ({error})") from None
-
-
-def _triple(value) -> tuple[float, float, float]:
-    a, b, c = (float(v) for v in value)
-    return a, b, c
-
-
-def _pair(value) -> tuple[float, float]:
-    a, b = (float(v) for v in value)
-    return a, b
+from ncf.runs.records import append_csv, read_csv, rows_up_to
+from ncf.runs.resume import (
+    RESUMABLE_CHANGES,
+    check_resume,
+    checkpoint_step,
+    first_training_change,
+    kept_test_defaults,
+)
+from ncf.runs.state import TrainingState, load_weights
+from ncf.runs.weights import FLOAT16_MAX, store_weights_in_float16
+
+__all__ = [
+    "CONFIG",
+    "FLOAT16_MAX",
+    "FORMAT",
+    "OBJECTS",
+    "RESUMABLE_CHANGES",
+    "SHIPPED_MODELS",
+    "STATE",
+    "TEST_DEFAULTS",
+    "WEIGHTS",
+    "Run",
+    "RunObject",
+    "TrainingState",
+    "append_csv",
+    "check_resume",
+    "checkpoint_step",
+    "first_training_change",
+    "is_run_folder",
+    "kept_test_defaults",
+    "load_weights",
+    "read_csv",
+    "rows_up_to",
+    "store_weights_in_float16",
+    "vertices_digest",
+]
