@@ -56,8 +56,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ncf.bop import BopDataset, load_targets
-from ncf.bop.records import save_targets
 from ncf.bop.results import Estimate, write_results
+from ncf.bop.targets import save_targets
 from ncf.datasets.queries import surface_points
 from ncf.errors import DataError
 from ncf.eval.evaluate import evaluate

@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 from ncf.bop import load_targets
-from ncf.bop.records import save_targets
+from ncf.bop.targets import save_targets
 from ncf.errors import DataError
 from ncf.eval.evaluate import evaluate
 

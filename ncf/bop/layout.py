@@ -1,10 +1,10 @@
 """The BOP dataset layout: models, models_info, splits, scenes, targets (read and write).
 
-:class:`BopDataset` and :class:`BopScene` navigate the folders; the records and the JSON
-readers and writers are in :mod:`ncf.bop.records`. Everything returned uses ``cam_R_obj`` /
-``cam_t_obj`` (x_cam = cam_R_obj · x_obj + cam_t_obj, mm). Optional parts (depth, masks,
-scene_gt_info, GT of a hidden test split) come back as None, never as an error. The file
-formats: docs/evaluation.md §2.
+:class:`BopDataset` and :class:`BopScene` navigate the folders; the records are in
+:mod:`ncf.bop.records`, the JSON readers and writers in one module per file kind. Everything
+returned uses ``cam_R_obj`` / ``cam_t_obj`` (x_cam = cam_R_obj · x_obj + cam_t_obj, mm).
+Optional parts (depth, masks, scene_gt_info, GT of a hidden test split) come back as None,
+never as an error. The file formats: docs/evaluation.md §2.
 
     DATASET/
       camera[_TYPE].json              K, width, height, depth_scale of the sensor
@@ -23,19 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from ncf.bop import images
+from ncf.bop.cameras import load_scene_camera, load_sensor_camera
+from ncf.bop.models_info import load_models_info
 from ncf.bop.ply import read_ply
-from ncf.bop.records import (
-    ModelInfo,
-    SensorCamera,
-    Target,
-    load_models_info,
-    load_scene_camera,
-    load_scene_gt,
-    load_scene_gt_info,
-    load_sensor_camera,
-    load_targets,
-    model_filename,
-)
+from ncf.bop.records import ModelInfo, SensorCamera, Target, model_filename
+from ncf.bop.scene_gt import load_scene_gt, load_scene_gt_info
+from ncf.bop.targets import load_targets
 from ncf.errors import DataError
 from ncf.geometry.mesh import Mesh
 

@@ -62,7 +62,7 @@ def split_targets(dataset: BopDataset, split: str, targets_file: Path | None) ->
     object instance of every image."""
     scene_ids = set(dataset.scene_ids(split))
     if targets_file is not None or dataset.targets_path(split).is_file():
-        from ncf.bop.records import load_targets
+        from ncf.bop.targets import load_targets
 
         path = targets_file or dataset.targets_path(split)
         targets = [t for t in load_targets(path) if t.scene_id in scene_ids]

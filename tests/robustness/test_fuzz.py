@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
+import ncf.bop as bop_files
 from ncf.app.cli import app
-from ncf.bop import records as bop_files
 from ncf.bop.images import read_depth, read_mask, read_rgb
 from ncf.bop.ply import read_ply
 from ncf.bop.results import read_results
