@@ -117,17 +117,9 @@ def visualize_command(
     """Pictures of one estimate: pose overlay, coloured correspondences, reconstructed mesh."""
     from ncf.app.commands import EstimateJob, visualize
 
-    job = EstimateJob(
-        (run,),
-        out,
-        dataset=dataset,
-        split=split,
-        scene_id=scene_id,
-        im_id=im_id,
-        obj_id=obj_id,
-        image=image,
-        depth_range=arg.depth_range(depth_range),
-    )
+    job = EstimateJob((run,), out, dataset=dataset, split=split, scene_id=scene_id, im_id=im_id,
+                      obj_id=obj_id, image=image, depth_range=arg.depth_range(depth_range),
+                      )  # fmt: skip
     if dataset is not None:
         if scene_id is None or im_id is None:
             raise arg.fail("--dataset needs --scene-id and --im-id")
