@@ -18,7 +18,13 @@ from ncf.config.bounds import POSITIVE, Bounds, at_least, bounded
 
 @dataclass(frozen=True)
 class EncoderConfig:
-    """PIFu's stacked hourglass ("HGFilter")."""
+    """The image features F: PIFu's stacked hourglass ("HGFilter", the paper's), or
+    EfficientNet-Lite0 from ImageNet weights with a feature pyramid."""
+
+    backbone: Literal["hourglass", "efficientnet-lite0"] = "hourglass"
+    """hourglass: trained from scratch (the paper's F; the fields below shape it);
+    efficientnet-lite0: ImageNet weights (`ncf pretrained`), a deviation from the paper for
+    photographs (docs/network.md); only ``channels`` and ``norm_groups`` apply to it."""
 
     stem_channels: int = 64
     """Channels of the 7×7 stride-2 stem convolution."""
@@ -120,10 +126,6 @@ class DetectorConfig:
     """At most this many detections per object and image."""
     sigma: float = 0.12
     """The target heatmap's Gaussian: sigma = this × the box diagonal (and ≥ one cell)."""
-    backbone: Literal["hourglass", "efficientnet-lite0"] = "hourglass"
-    """The features: the pose networks' stacked hourglass from scratch (the paper's F), or
-    EfficientNet-Lite0 from ImageNet weights (`ncf pretrained`) with a feature pyramid, a
-    deviation from the paper for photographs (docs/network.md)."""
 
 
 @dataclass(frozen=True)
@@ -149,6 +151,7 @@ class ModelConfig:
 
 
 _ZOOM_ENCODER = EncoderConfig(stem_channels=32, channels=64, stacks=1, depth=2, norm_groups=8)
+_LITE0_ENCODER = dataclasses.replace(_ZOOM_ENCODER, backbone="efficientnet-lite0")
 _ZOOM = ModelConfig(encoder=_ZOOM_ENCODER, field=FieldConfig(hidden=(128, 128, 64, 64)),
                     zoom=ZoomConfig())  # fmt: skip
 _ZOOM_LARGE = ModelConfig(
@@ -170,12 +173,11 @@ PRESETS: dict[str, ModelConfig] = {
     ),
     "zoom": _ZOOM,
     "zoom-large": _ZOOM_LARGE,
+    "zoom-lite0": dataclasses.replace(_ZOOM, encoder=_LITE0_ENCODER),
     "zoom-96": dataclasses.replace(_ZOOM, zoom=ZoomConfig(size=96)),
     "zoom-96-large": dataclasses.replace(_ZOOM_LARGE, zoom=ZoomConfig(size=96)),
     "detector": ModelConfig(encoder=_ZOOM_ENCODER, detector=DetectorConfig()),
-    "detector-lite0": ModelConfig(
-        encoder=_ZOOM_ENCODER, detector=DetectorConfig(backbone="efficientnet-lite0")
-    ),
+    "detector-lite0": ModelConfig(encoder=_LITE0_ENCODER, detector=DetectorConfig()),
     "detector-tiny": ModelConfig(
         encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),
         detector=DetectorConfig(width=96, height=72),

@@ -18,8 +18,8 @@ from torch import nn
 
 from ncf.config import LossConfig, ModelConfig
 from ncf.models.field import CorrespondenceField, sample_features, select_object
-from ncf.models.hourglass import StackedHourglass
 from ncf.models.losses import LossTerms, symmetric_huber
+from ncf.models.pyramid import image_encoder
 
 PIXEL_CHANNELS = 5
 """Per object: 3 coordinates and 2 logits."""
@@ -45,7 +45,7 @@ class Baseline(nn.Module):
     def __init__(self, cfg: ModelConfig, num_objects: int = 1) -> None:
         super().__init__()
         self.cfg, self.num_objects = cfg, num_objects
-        self.encoder = StackedHourglass(cfg.encoder)
+        self.encoder = image_encoder(cfg.encoder)
         self.field = CorrespondenceField(cfg.encoder.channels, cfg.field,
                                          out_channels=PIXEL_CHANNELS * num_objects)  # fmt: skip
 

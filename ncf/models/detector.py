@@ -16,9 +16,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from ncf.config import ModelConfig
-from ncf.models.hourglass import StackedHourglass
 from ncf.models.losses import LossTerms
-from ncf.models.pyramid import LiteFeaturePyramid
+from ncf.models.pyramid import image_encoder
 
 STRIDE = 4
 PRIOR = 0.1
@@ -41,11 +40,8 @@ class Detector(nn.Module):
     def __init__(self, cfg: ModelConfig, num_objects: int) -> None:
         super().__init__()
         self.cfg, self.num_objects = cfg, num_objects
+        self.encoder = image_encoder(cfg.encoder)
         c = cfg.encoder.channels
-        if cfg.detector is not None and cfg.detector.backbone == "efficientnet-lite0":
-            self.encoder = LiteFeaturePyramid(c, cfg.encoder.norm_groups)
-        else:
-            self.encoder = StackedHourglass(cfg.encoder)
         self.head = nn.Sequential(nn.Conv2d(c, c, 3, padding=1), nn.ReLU(),
                                   nn.Conv2d(c, num_objects + 4, 1))  # fmt: skip
         with torch.no_grad():

@@ -18,7 +18,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ncf.config import CameraConfig, FieldConfig, InferenceConfig, LossConfig, ModelConfig
-from ncf.models.hourglass import StackedHourglass
+from ncf.models.pyramid import image_encoder
 
 
 @dataclass
@@ -175,7 +175,7 @@ class NCF(nn.Module):
     def __init__(self, cfg: ModelConfig) -> None:
         super().__init__()
         self.cfg = cfg
-        self.encoder = StackedHourglass(cfg.encoder)
+        self.encoder = image_encoder(cfg.encoder)
         self.field = CorrespondenceField(cfg.encoder.channels + 1, cfg.field,
                                          out_channels=field_channels(cfg.loss))  # fmt: skip
 

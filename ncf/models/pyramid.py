@@ -17,10 +17,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ncf.config import ModelConfig
+from ncf.config import EncoderConfig, ModelConfig
 from ncf.errors import DataError
 from ncf.models.efficientnet import EfficientNetLite0
-from ncf.models.hourglass import group_norm
+from ncf.models.hourglass import StackedHourglass, group_norm
 from ncf.models.pretrained import IMAGENET_MISSING, load_pretrained, pretrained_path
 
 #: The stages of :data:`ncf.models.efficientnet.BLOCKS` taken, at strides 4, 8, 16, 32.
@@ -69,11 +69,18 @@ class LiteFeaturePyramid(nn.Module):
         assert not missing and all(k.split(".")[0] in _CLASSIFIER for k in unexpected)
 
 
+def image_encoder(cfg: EncoderConfig) -> nn.Module:
+    """The feature extractor F of ``cfg.backbone``: image (B, 3, H, W) in [-1, 1] → a list of
+    (B, cfg.channels, ⌈H/4⌉, ⌈W/4⌉) maps (one per hourglass stack; one for the pyramid)."""
+    if cfg.backbone == "efficientnet-lite0":
+        return LiteFeaturePyramid(cfg.channels, cfg.norm_groups)
+    return StackedHourglass(cfg)
+
+
 def require_imagenet(cfg: ModelConfig) -> None:
     """DataError naming the weights file when a network of ``cfg`` starts from ImageNet and the
     weights have not been fetched."""
-    uses = cfg.detector is not None and cfg.detector.backbone == "efficientnet-lite0"
-    if uses and not pretrained_path().is_file():
+    if cfg.encoder.backbone == "efficientnet-lite0" and not pretrained_path().is_file():
         raise DataError(pretrained_path(), None, IMAGENET_MISSING)
 
 

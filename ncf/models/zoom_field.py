@@ -24,7 +24,7 @@ from ncf.models.field import (
     sample_features,
     select_object,
 )
-from ncf.models.hourglass import StackedHourglass
+from ncf.models.pyramid import image_encoder
 
 SCALE_CENTRE = 2.5
 """log(D / r) is fed minus this (D / r ≈ 12, the middle of the usual range)."""
@@ -39,7 +39,7 @@ class ZoomNCF(nn.Module):
             raise ValueError("ZoomNCF needs a ModelConfig with a zoom")
         self.cfg, self.num_objects = cfg, num_objects
         self.channels = field_channels(cfg.loss)
-        self.encoder = StackedHourglass(cfg.encoder)
+        self.encoder = image_encoder(cfg.encoder)
         self.field = CorrespondenceField(cfg.encoder.channels + 2, cfg.field,
                                          out_channels=self.channels * num_objects)  # fmt: skip
 

@@ -65,6 +65,17 @@ def test_a_new_detector_starts_from_the_imagenet_weights_and_a_missing_file_is_o
     assert not any(k.startswith("encoder.backbone._fc") for k in weights)
 
 
+@pytest.mark.parametrize("name", ["detector-lite0", "zoom-lite0"])
+def test_the_lite0_presets_put_the_pyramid_where_the_hourglass_was(name):
+    from ncf.methods.registry import method_of
+
+    cfg = preset(name)
+    method = "detector" if cfg.detector is not None else "ncf"
+    net = method_of(method, cfg).network(cfg, 2)
+    assert isinstance(net.encoder, LiteFeaturePyramid)
+    assert cfg.encoder.channels == 64
+
+
 def test_networks_without_imagenet_features_are_left_alone():
     detector = Detector(preset("detector-tiny"), 2)
     before = {k: v.clone() for k, v in detector.state_dict().items()}
