@@ -96,6 +96,7 @@ class _Item:
     mesh: Mesh
     texture: np.ndarray | None
     shape: Mesh
+    target: bool = False
 
 
 def compose_view(
@@ -216,7 +217,8 @@ def _choose_items(
     count = rng.integers(tabletop.targets[0], tabletop.targets[1] + 1)
     targets = rng.choice(target_ids, size=min(count, len(target_ids)), replace=False)
     items = [
-        _Item(int(i), models[int(i)][0], models[int(i)][2], models[int(i)][0]) for i in targets
+        _Item(int(i), models[int(i)][0], models[int(i)][2], models[int(i)][0], target=True)
+        for i in targets
     ]
     others = [i for i in models if i not in {item.obj_id for item in items}]
     for _ in range(rng.integers(tabletop.clutter[0], tabletop.clutter[1] + 1)):
@@ -250,8 +252,7 @@ def _set_down(
     footprints: list[np.ndarray] = []
     centres: list[np.ndarray] = []
     out = []
-    targets = [i for i, item in enumerate(items) if item.obj_id is not None]
-    for index, item in enumerate(items):
+    for item in items:
         if item.obj_id is not None and rng.random() < tabletop.upright_share:
             R = axis_angle_to_matrix(_UP, rng.uniform(0.0, 2.0 * math.pi))
         else:
@@ -259,7 +260,7 @@ def _set_down(
         posed = item.mesh.vertices @ R.T
         foot = convex_hull_2d(posed[:, :2])
         reach = float(np.linalg.norm(foot, axis=1).max())
-        occluding = index >= len(targets) and rng.random() < tabletop.occluder_share
+        occluding = not item.target and rng.random() < tabletop.occluder_share
         for _ in range(40):
             xy = _position(rng, tabletop, radius, reach, centres, out, occluding, eye)
             candidate = foot + xy
@@ -288,7 +289,7 @@ def _position(
 ) -> np.ndarray:
     """(2,) where to try to set an object of footprint radius ``reach`` down: in front of a
     target as seen from the eye, against a placed object, or anywhere in the cluster's disc."""
-    target_at = [c for c, (item, _) in zip(centres, placed, strict=True) if item.obj_id is not None]
+    target_at = [c for c, (item, _) in zip(centres, placed, strict=True) if item.target]
     if occluding and target_at:
         c = target_at[rng.integers(len(target_at))]
         toward = eye[:2] - c[:2]

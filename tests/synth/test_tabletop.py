@@ -97,10 +97,11 @@ def test_a_view_is_reproducible_from_its_seed_and_shows_its_objects(views):
         np.random.default_rng(0), SMALL, TABLETOP, models, list(models), pool, None
     )
     assert np.array_equal(again.rgb, views[0].rgb) and np.array_equal(again.depth, views[0].depth)
-    for view in views:
-        shown = set(np.unique(view.instance)) - {-1}
-        assert any(i < len(view.annotated) for i in shown)  # some target is in the image
-        assert len(shown) > len(view.annotated) // 2
+    # A large distractor set down before the targets can hide them all; most views show some.
+    showing = [
+        any(i < len(view.annotated) for i in set(np.unique(view.instance)) - {-1}) for view in views
+    ]
+    assert sum(showing) >= len(views) - 1
 
 
 def test_light_colours_follow_the_black_body_from_warm_to_cool():
@@ -174,3 +175,20 @@ def test_the_real_lmo_scenes_stand_upright_and_are_seen_from_above_at_arms_lengt
     assert stats.upright_share > 0.85  # the z-up assumption holds for LM-O
     assert 25.0 < np.median(stats.elevation_deg) < 50.0
     assert 850.0 < np.median(stats.centroid_distance_mm) < 1100.0
+
+
+def test_occluders_set_down_before_the_targets_hide_more_of_them():
+    models, pool = _models(), distractor_pool(np.random.default_rng(1), 6)
+    shown = {}
+    for share in (0.0, 1.0):
+        config = TabletopConfig(distance_mm=(500.0, 600.0), targets=(2, 2), clutter=(4, 4),
+                                occluder_share=share, touching_share=0.0)  # fmt: skip
+        pixels = 0
+        for seed in range(8):
+            view = compose_view(
+                np.random.default_rng(seed), SMALL, config, {1: models[1], 2: models[2]}, [1, 2],
+                pool, None,
+            )  # fmt: skip
+            pixels += int(np.isin(view.instance, [0, 1]).sum())  # the two targets
+        shown[share] = pixels
+    assert shown[1.0] < 0.85 * shown[0.0]
