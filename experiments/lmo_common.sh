@@ -52,9 +52,14 @@ train_pose() {
         --steps "$steps" --warmup-steps 500 --roll-deg 180 --jitter-scale 0.25 --val-every 1250 \
         --val-examples 48 --val-poses 48 --checkpoint-every 625 "$@"
 }
+# train_detector STEPS [OUT] [PRESET] [OPTION...]: the detector run of the recipe (default
+# $out/detector, preset detector; detector-lite0 starts from ImageNet weights).
 train_detector() {
-    .venv/bin/ncf train "${common[@]}" --method detector --preset detector --out "$out/detector" \
-        --steps "$1" --warmup-steps 300 --val-every 500 --val-examples 64 --checkpoint-every 250
+    local steps=$1 run=${2:-$out/detector} preset=${3:-detector}
+    shift $(($# < 3 ? $# : 3))
+    .venv/bin/ncf train "${common[@]}" --method detector --preset "$preset" --out "$run" \
+        --steps "$steps" --warmup-steps 300 --val-every 500 --val-examples 64 \
+        --checkpoint-every 250 "$@"
 }
 # estimate_and_evaluate EVAL_DIR DATASET SPLIT RESULTS_CSV RUN_OPTIONS...: MSSD + MSPD (no
 # depth needed).
