@@ -15,7 +15,9 @@ LM_K = np.array([[572.4114, 0.0, 325.2611], [0.0, 573.57043, 242.04899], [0.0, 0
 
 @dataclass(frozen=True)
 class SynthConfig:
-    """Every knob of the scene generator. Lengths in mm, angles in radians."""
+    """The knobs of the scene generator. Lengths in mm, angles in radians. The fields marked
+    "scatter" shape only the scatter composition; the tabletop composition has its own
+    (:class:`ncf.synth.tabletop.TabletopConfig`) and uses the rest."""
 
     width: int = bounded(640, POSITIVE)
     """Image width, pixels."""
@@ -26,22 +28,23 @@ class SynthConfig:
     jitter_camera: bool = False
     """Randomise focal length (±10 %) and principal point (±5 % of the size) per image."""
     depth_range: tuple[float, float] = (500.0, 1200.0)
-    """Range of camera Z of the target objects' centres."""
+    """Range of camera Z of the target objects' centres (scatter)."""
     azimuth_range: tuple[float, float] | None = None
-    """With elevation_range: view directions as BOP's dataset parameters; None = uniform SO(3)."""
+    """With elevation_range: view directions as BOP's dataset parameters; None = uniform SO(3)
+    (scatter)."""
     elevation_range: tuple[float, float] | None = None
-    """Elevations of the view directions (radians), with azimuth_range."""
+    """Elevations of the view directions (radians), with azimuth_range (scatter)."""
     targets_per_image: tuple[int, int] = (1, 3)
-    """Target instances per image (uniform in the range)."""
+    """Target instances per image (uniform in the range; scatter)."""
     distractors_per_image: tuple[int, int] = (2, 6)
-    """Distractors per image: other models (annotated) and procedural shapes."""
+    """Distractors per image: other models (annotated) and procedural shapes (scatter)."""
     occluded_share: float = bounded(0.6, SHARE)
-    """Share of targets that get a distractor placed in front of them."""
+    """Share of targets that get a distractor placed in front of them (scatter)."""
     partial_view_share: float = bounded(0.1, SHARE)
-    """Share of targets placed across the image border."""
+    """Share of targets placed across the image border (scatter)."""
     ground_plane_share: float = bounded(0.6, SHARE)
     """Share of views where the objects rest on a textured table (the rest float before a
-    background image)."""
+    background image; scatter)."""
     photo_share: float = bounded(0.5, SHARE)
     """Share of backgrounds (and ground planes) that are photo crops instead of procedural."""
     lights: tuple[int, int] = (1, 3)
@@ -49,7 +52,7 @@ class SynthConfig:
     noise_sigma: tuple[float, float] = (0.0, 4.0)
     """Gaussian sensor noise, in 8-bit grey levels."""
     blur_share: float = bounded(0.4, SHARE)
-    """Share of images blurred (defocus / motion)."""
+    """Share of images blurred (scatter: Gaussian; tabletop: defocus or motion)."""
     supersample: int = bounded(1, POSITIVE)
     """Anti-aliasing: rays per pixel per axis."""
     shadow_stride: int = bounded(2, POSITIVE)

@@ -1,4 +1,6 @@
-"""Synthetic scenes: where the objects, distractors, lights and camera are, and one image of them.
+"""The scatter composition (``ncf synth``'s default): where the objects, distractors, lights and
+camera are, and one image of them; the types every composition shares (:class:`View`,
+:class:`Table`). The tabletop composition is :mod:`ncf.synth.tabletop`.
 
 A view holds one or more target objects (dataset models) at poses drawn in a depth range, with a
 rotation uniform on SO(3) or from azimuth/elevation ranges; some partly out of view. Distractors
