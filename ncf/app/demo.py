@@ -5,8 +5,9 @@ on every draw of the distribution), estimates every target with NCF and both 2D-
 (the runs shipped in ``ncf/weights``, trained by :func:`ncf.app.demo_training.train_models`,
 what ``experiments/train_demo_weights.py`` runs), evaluates them with the BOP metrics on the
 targets of the objects every method has a model for, runs the occlusion analyses and writes
-``report.html``. Zoom-mode runs look through the shipped detector; an extra row gives NCF
-through the GT boxes (an oracle: what a perfect detector would give).
+``report.html``. Zoom-mode runs look through the shipped detector; extra rows give each of them
+through the GT boxes (an oracle: what a perfect detector would give; the methods compared at
+equal detection).
 Every step is resumable: rerunning continues where an interrupted run stopped.
 """
 
@@ -62,7 +63,7 @@ def run_demo(
         test_seed: draw the test split with this seed (default: the recipe's).
     """
     from ncf.app.commands import load_runs
-    from ncf.app.report import ORACLE, DemoMethod, slug, write_report
+    from ncf.app.report import GT_BOXES, DemoMethod, slug, write_report
     from ncf.eval import analysis
     from ncf.eval.evaluate import evaluate, evaluate_detections_to_folder, write_evaluation
     from ncf.inference.detections import GtDetections
@@ -115,8 +116,12 @@ def run_demo(
                                                 targets)  # fmt: skip
         say("   " + summary.replace("\n", "\n   "))
     rows = [(m, METHOD_NAMES[m], detector) for m in METHODS if m in runs]
-    if any(run.model.zoom is not None for run in runs.get("ncf", [])):
-        rows.append(("ncf", ORACLE, GtDetections(_dataset(data), split)))
+    # Every zoom method again through the GT boxes: the methods compared at equal detection.
+    rows += [
+        (m, METHOD_NAMES[m] + GT_BOXES, GtDetections(_dataset(data), split))
+        for m in METHODS
+        if any(run.model.zoom is not None for run in runs.get(m, []))
+    ]
     methods: dict[str, DemoMethod] = {}
     for method, name, source in rows:
         estimators, _ = load_runs([run.path for run in runs[method]])

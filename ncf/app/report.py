@@ -28,8 +28,9 @@ SCORE_COLUMNS = (
     ("Time (s)", "bop19_average_time_per_image"),
 )
 GALLERY_VISIBILITY = (1.0, 0.75, 0.5, 0.3)
-ORACLE = "NCF, GT boxes"
-"""The report's row of NCF looking through the GT boxes (an oracle)."""
+GT_BOXES = ", GT boxes"
+"""What the name of a report's row ends with when its method looks through the GT boxes (an
+oracle): "NCF, GT boxes"."""
 RATIO_OF = ("NCF", "BL-full")
 """The per-object table's ratio column: NCF's AR over BL-full's (the paper's comparison)."""
 
@@ -285,8 +286,9 @@ def write_report(out: Path, data: Path, methods: dict[str, DemoMethod], mssd: di
     body = f"""
 <h1>NCF demo: 6DoF pose from one RGB image, built-in objects</h1>
 <p class="small">Models used: {html.escape(have)}. Scored: {html.escape(scored)}.
-Zoom-mode runs look through the shipped detector; "{html.escape(ORACLE)}" looks through the GT
-boxes instead (an oracle: what a perfect detector would give).</p>
+Zoom-mode runs look through the shipped detector; the rows "…{html.escape(GT_BOXES)}" look
+through the GT boxes instead (an oracle: what a perfect detector would give, and the methods
+compared at equal detection).</p>
 <p class="small">{html.escape(settings)}. BOP'19 metrics computed by <code>ncf evaluate</code>
 (the official toolkit's numbers); time = wall time per image for all its objects on this
 machine.</p>

@@ -50,7 +50,8 @@ def test_runs_are_found_by_their_config_not_their_name(tiny_run, tiny_baseline_r
 
 
 def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
-    """Zoom-mode runs look through the detector run; the oracle row looks through GT boxes;
+    """Zoom-mode runs look through the detector run; each again through the GT boxes (the
+    oracle rows);
     another test seed draws another test split."""
     from ncf.config import TrainConfig, ZoomSampleConfig
     from ncf.training.loop import train
@@ -69,7 +70,8 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     lines = []
     result = run_demo(tmp_path / "demo", recipe=DemoRecipe(test_images=2), runs_dir=runs,
                       workers=1, say=lines.append, test_seed=9)  # fmt: skip
-    assert set(result.scores) == {"NCF", "BL-full", "BL-visib", "NCF, GT boxes"}
+    assert set(result.scores) == {"NCF", "BL-full", "BL-visib", "NCF, GT boxes",
+                                  "BL-full, GT boxes", "BL-visib, GT boxes"}  # fmt: skip
     assert (tmp_path / "demo" / "data" / "test9").is_dir()
     assert (tmp_path / "demo" / "data" / "test9_targets_bop19.json").is_file()
     assert not (tmp_path / "demo" / "data" / "test_targets_bop19.json").exists()
@@ -86,7 +88,8 @@ def test_demo_with_zoom_runs_and_a_detector(toy_root, tmp_path):
     page = result.report.read_text()
     assert "Per visible fraction" in page and "NCF, GT boxes" in page
     row = page[page.index("<td>2 (box)</td>"):].split("</tr>")[0]
-    assert row.count("<td>–</td>") == 3, row  # BL-full, BL-visib, their ratio: no model of the box
+    # BL-full and BL-visib, from the image and through GT boxes, and the ratio: no model of the box
+    assert row.count("<td>–</td>") == 5, row
 
 
 def test_the_recipe_gives_the_ruler_points_along_its_rays_and_a_larger_network(tmp_path):
