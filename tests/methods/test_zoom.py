@@ -211,7 +211,7 @@ def test_the_ray_band_keeps_the_middle_of_a_thick_run(zoom_run, toy_root):
     found = {}
     for band in (None, 1.0):
         estimator = load_estimator(zoom_run, config=InferenceConfig(zoom_refine=0),
-                                   zoom={"ray_band": band})
+                                   zoom=None if band is None else {"ray_band": band})
         estimator.field = field
         (found[band],) = estimator.estimate(scene.load_rgb(im_id), scene.camera[im_id].K,
                                             gt.obj_id, boxes=[box], return_correspondences=True)
