@@ -23,7 +23,8 @@ from ncf.bop.results import Estimate, write_results
 from ncf.eval.evaluate import evaluate
 from ncf.geometry import axis_angle_to_matrix
 from ncf.synth.config import SynthConfig
-from ncf.synth.writer import SynthJob, synthesize
+from ncf.synth.job import SynthJob
+from ncf.synth.writer import synthesize
 
 LMO_MODELS = Path(__file__).resolve().parents[2] / "shared" / "data" / "lmo" / "models"
 

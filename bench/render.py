@@ -21,8 +21,9 @@ import numpy as np
 
 from ncf.render.raycast import SceneObject, build_scene, camera_rays
 from ncf.synth.config import LM_K, SynthConfig
+from ncf.synth.job import SynthJob
 from ncf.synth.objects import builtin_objects
-from ncf.synth.writer import SynthJob, synthesize
+from ncf.synth.writer import synthesize
 
 
 def images_per_second(images: int, workers: int) -> float:

@@ -30,7 +30,8 @@ from ncf.app.demo_training import DemoRecipe, recipe_ncf_run
 from ncf.config import TrainConfig
 from ncf.errors import DataError
 from ncf.runs import append_csv, read_csv
-from ncf.synth.writer import SynthJob, synthesize
+from ncf.synth.job import SynthJob
+from ncf.synth.writer import synthesize
 from ncf.training.loop import train
 
 DATA = Path("outputs/demo_training/data")

@@ -81,7 +81,7 @@ _EXPORTS = {
     "PoseEstimator": "ncf.inference.estimate",
     "Run": "ncf.runs",
     "SynthConfig": "ncf.synth.config",
-    "SynthJob": "ncf.synth.writer",
+    "SynthJob": "ncf.synth.job",
     "TrainConfig": "ncf.config",
     "WEIGHTS": "ncf.app.demo_training",
     "estimate_split": "ncf.inference.split",

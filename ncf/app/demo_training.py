@@ -12,7 +12,8 @@ from pathlib import Path
 from ncf.config import TrainConfig
 from ncf.runs import Run, is_run_folder
 from ncf.synth.config import SynthConfig
-from ncf.synth.writer import SynthJob, synthesize
+from ncf.synth.job import SynthJob
+from ncf.synth.writer import synthesize
 from ncf.training.recipes import recipe as named_recipe
 
 WEIGHTS = Path(__file__).resolve().parent.parent / "weights"

@@ -111,7 +111,8 @@ def regenerate(recipe: SplitRecipe, dataset: Path, models: Path | None, workers:
     then :func:`check` s it. ``models``: the folder of source models it was rendered from
     (None: the one its settings name). DataError for a split that ``ncf synth`` did not render
     or whose models are not found."""
-    from ncf.synth.writer import BUILTIN_MODELS, synthesize
+    from ncf.synth.job import BUILTIN_MODELS
+    from ncf.synth.writer import synthesize
 
     if recipe.synth is None:
         why = f"split {recipe.split} was not rendered by `ncf synth`, so it cannot be made again"
@@ -130,8 +131,8 @@ def regenerate(recipe: SplitRecipe, dataset: Path, models: Path | None, workers:
 def synth_job(out: Path, settings: dict[str, Any]):
     """The ``SynthJob`` that a split's synth_config.json entry records (its inverse)."""
     from ncf.synth.config import SynthConfig
+    from ncf.synth.job import SynthJob
     from ncf.synth.tabletop import TabletopConfig
-    from ncf.synth.writer import SynthJob
 
     config = {
         key: np.asarray(value, np.float64) if key == "K" else _tuples(value)

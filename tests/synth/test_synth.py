@@ -11,7 +11,8 @@ from ncf.bop.check import check_dataset
 from ncf.geometry.camera import depth_to_distance
 from ncf.render.visibility import visible_mask
 from ncf.synth.config import SynthConfig
-from ncf.synth.writer import SynthJob, synthesize
+from ncf.synth.job import SynthJob
+from ncf.synth.writer import synthesize
 
 SMALL = SynthConfig(width=160, height=120, depth_range=(250.0, 500.0))
 

@@ -13,11 +13,12 @@ from ncf.bop.check import check_dataset
 from ncf.geometry.polygon import convex_hull_2d, overlap
 from ncf.geometry.transforms import axis_angle_to_matrix
 from ncf.synth.config import SynthConfig
+from ncf.synth.job import SynthJob
 from ncf.synth.objects import builtin_objects
 from ncf.synth.scene import distractor_pool
 from ncf.synth.statistics import scene_statistics, tabletop_options
 from ncf.synth.tabletop import TabletopConfig, compose_view, kelvin_to_rgb, table_camera
-from ncf.synth.writer import SynthJob, synthesize
+from ncf.synth.writer import synthesize
 from ncf.training.data_recipe import synth_job
 
 LMO = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "lmo"

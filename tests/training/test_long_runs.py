@@ -20,7 +20,8 @@ from safetensors.torch import load_file
 from ncf.config import TrainConfig, ZoomSampleConfig
 from ncf.errors import DataError
 from ncf.synth.config import SynthConfig
-from ncf.synth.writer import SynthJob, synthesize
+from ncf.synth.job import SynthJob
+from ncf.synth.writer import synthesize
 from ncf.training.loop import train
 from ncf.training.resume import stored_train_config
 from ncf.training.snapshot import due, read_snapshot, restore, write_snapshot

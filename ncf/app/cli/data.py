@@ -12,7 +12,7 @@ from ncf.app import arguments as arg
 from ncf.app.options import build, config_options, with_options
 from ncf.app.progress import Progress
 from ncf.synth.config import SynthConfig
-from ncf.synth.writer import SynthJob
+from ncf.synth.job import SynthJob
 
 commands = typer.Typer()
 """The data commands; :mod:`ncf.app.cli` adds them to ``ncf``."""
