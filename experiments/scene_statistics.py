@@ -44,7 +44,12 @@ def main() -> None:
     for measure in MEASURES:
         print(f"{measure} ({head}):")
         for name, values in stats.items():
-            cells = " / ".join(f"{v:.3g}" for v in np.quantile(values[measure], QUANTILES))
+            measured = values[measure]
+            cells = (
+                " / ".join(f"{v:.3g}" for v in np.quantile(measured, QUANTILES))
+                if len(measured)
+                else "— (no table: fewer than half the objects stand upright)"
+            )
             print(f"  {name:>24}: {cells}   (n = {len(values[measure])})")
     first = scene_statistics(args.split[0][1], args.split[0][2], obj_ids)
     print(f"{args.split[0][0]}: upright share {first.upright_share:.2f}; tabletop options that "
@@ -57,11 +62,12 @@ def main() -> None:
 
         figure, axes = plt.subplots(1, len(MEASURES), figsize=(3.4 * len(MEASURES), 3.0))
         for axis, measure in zip(axes, MEASURES, strict=True):
-            low = min(v[measure].min() for v in stats.values())
-            high = max(v[measure].max() for v in stats.values())
+            shown = {name: v[measure] for name, v in stats.items() if len(v[measure])}
+            low = min(v.min() for v in shown.values())
+            high = max(v.max() for v in shown.values())
             bins = np.linspace(low, high, 30)
-            for name, values in stats.items():
-                axis.hist(values[measure], bins=bins, density=True, alpha=0.5, label=name)
+            for name, values in shown.items():
+                axis.hist(values, bins=bins, density=True, alpha=0.5, label=name)
             axis.set_title(measure)
         axes[0].legend(fontsize=8)
         figure.tight_layout()

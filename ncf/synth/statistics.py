@@ -22,6 +22,9 @@ from ncf.bop import BopDataset
 
 #: Instances within this angle of the table normal count as upright.
 UPRIGHT_DEG = 15.0
+#: Below this share of upright instances the mean z axis is no table's normal: the per-image
+#: camera measures are left empty.
+MIN_UPRIGHT_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -55,7 +58,8 @@ def scene_statistics(root: str, split: str, obj_ids: set[int] | None = None) -> 
     """The measures of every annotated instance (of ``obj_ids``) and image of a split.
 
     The per-image camera measures need two instances or more in the image; images with fewer
-    are left out of them.
+    are left out of them, and all images are when fewer than :data:`MIN_UPRIGHT_SHARE` of the
+    instances stand upright (objects scattered in space stand on no table).
     """
     dataset = BopDataset(root)
     per_instance: dict[str, list[float]] = {"distance": [], "box": [], "visible": [], "tilt": []}
@@ -98,6 +102,10 @@ def scene_statistics(root: str, split: str, obj_ids: set[int] | None = None) -> 
             along -= (along @ normal)[:, None] * normal
             per_image["spread"].append(float(np.linalg.norm(along, axis=1).max()))
     tilt = np.asarray(per_instance["tilt"])
+    upright = float((tilt <= UPRIGHT_DEG).mean()) if len(tilt) else float("nan")
+    if not upright >= MIN_UPRIGHT_SHARE:  # no table to measure the camera against
+        for key in ("elevation", "roll", "centroid", "spread"):
+            per_image[key] = []
     return SceneStatistics(
         distance_mm=np.asarray(per_instance["distance"]),
         box_px=np.asarray(per_instance["box"]),
@@ -107,7 +115,7 @@ def scene_statistics(root: str, split: str, obj_ids: set[int] | None = None) -> 
         roll_deg=np.asarray(per_image["roll"]),
         centroid_distance_mm=np.asarray(per_image["centroid"]),
         spread_mm=np.asarray(per_image["spread"]),
-        upright_share=float((tilt <= UPRIGHT_DEG).mean()) if len(tilt) else float("nan"),
+        upright_share=upright,
     )
 
 

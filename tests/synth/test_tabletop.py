@@ -193,3 +193,18 @@ def test_occluders_set_down_before_the_targets_hide_more_of_them():
             pixels += int(np.isin(view.instance, [0, 1]).sum())  # the two targets
         shown[share] = pixels
     assert shown[1.0] < 0.85 * shown[0.0]
+
+
+def test_objects_in_random_orientations_give_no_camera_measures(tmp_path):
+    from ncf.geometry.transforms import random_rotation
+
+    rng = np.random.default_rng(2)
+    poses = {
+        i: [(random_rotation(rng), np.array([0.0, 0.0, 800.0]) + rng.normal(0, 50, 3))
+            for _ in range(4)]
+        for i in range(5)
+    }  # fmt: skip
+    _write_split(tmp_path, poses)
+    stats = scene_statistics(str(tmp_path), "test")
+    assert stats.upright_share < 0.5 and len(stats.elevation_deg) == 0
+    assert len(stats.distance_mm) == 20  # the per-instance measures are still there
