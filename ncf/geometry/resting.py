@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, QhullError
 
 from ncf.geometry.mesh import Mesh
 from ncf.geometry.transforms import axis_angle_to_matrix
@@ -80,12 +80,15 @@ def resting_poses(mesh: Mesh, min_probability: float = 0.01) -> RestingPoses:
     """The stable facets of ``mesh``'s convex hull and their landing probabilities.
 
     Args:
-        mesh: object-frame mesh, mm.
+        mesh: object-frame mesh, mm; a flat one (no volume) rests as modelled.
         min_probability: facets less likely than this (slivers of a scanned surface) are dropped
             before the probabilities are normalised.
     """
     vertices = np.asarray(mesh.vertices, np.float64)
-    hull = ConvexHull(vertices)
+    try:
+        hull = ConvexHull(vertices)
+    except QhullError:  # flat (a sheet, a decal): it lies as modelled
+        return RestingPoses(np.eye(3)[None], np.ones(1), _DOWN[None].copy())
     com = centre_of_mass(mesh)
     faces = _outward(vertices, hull)
     angles = _solid_angles(vertices[faces] - com)  # as seen from the centre of mass
@@ -107,7 +110,7 @@ def resting_poses(mesh: Mesh, min_probability: float = 0.01) -> RestingPoses:
     weights = weights / total
     keep = weights >= min_probability if (weights >= min_probability).any() else weights > 0
     weights = weights[keep] / weights[keep].sum()
-    stable_normals = np.asarray(stable_normals)[keep]
+    stable_normals = stable_normals[keep]
     rotations = np.stack([_turn_onto(n, _DOWN) for n in stable_normals])
     return RestingPoses(rotations, weights, stable_normals)
 

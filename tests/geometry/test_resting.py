@@ -97,3 +97,10 @@ def test_overlap_of_convex_polygons_by_separating_axes():
     diamond = moved(np.array([[1.0, 0.0], [2.0, 1.0], [1.0, 2.0], [0.0, 1.0]]), 0.8, 0.8)
     assert not overlap(square, diamond)
     assert overlap(square, moved(diamond, -0.5, -0.5))
+
+
+def test_a_flat_mesh_rests_as_modelled():
+    sheet = Mesh(np.array([[0, 0, 0], [50, 0, 0], [50, 30, 0], [0, 30, 0]], np.float64),
+                 np.array([[0, 1, 2], [0, 2, 3]]))  # fmt: skip
+    poses = resting_poses(sheet)
+    assert np.array_equal(poses.rotations, np.eye(3)[None]) and poses.probabilities.tolist() == [1]
