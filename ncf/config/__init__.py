@@ -41,8 +41,10 @@ INLIER_THRESHOLD_PX = 4.0
 MethodName = Literal["ncf", "bl-full", "bl-visib", "detector"]
 """ncf, the paper's 2D-3D baselines BL-full (learns the full silhouette) and BL-visib (the
 visible part), or the 2D detector that zoom-mode methods look through (detector presets)."""
-PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-96", "zoom-96-large",
-                     "zoom-tiny", "detector", "detector-tiny"]  # fmt: skip
+PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-lite0", "zoom-96",
+                     "zoom-96-large", "zoom-tiny", "detector", "detector-lite0",
+                     "detector-tiny"]  # fmt: skip
+"""The names of :data:`ncf.config.model.PRESETS` (a test keeps the two equal)."""
 Precision = Literal["auto", "fp32", "bf16"]
 """fp32, bf16 autocast, or auto: bf16 where the device computes it natively (CUDA with bf16,
 CPUs with AMX or AVX-512 BF16), fp32 elsewhere — a CPU without them emulates bf16 several times

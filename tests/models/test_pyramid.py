@@ -65,6 +65,14 @@ def test_a_new_detector_starts_from_the_imagenet_weights_and_a_missing_file_is_o
     assert not any(k.startswith("encoder.backbone._fc") for k in weights)
 
 
+def test_every_preset_is_a_choice_of_the_command_line():
+    from typing import get_args
+
+    from ncf.config import PRESETS, PresetName
+
+    assert set(get_args(PresetName)) == set(PRESETS)
+
+
 @pytest.mark.parametrize("name", ["detector-lite0", "zoom-lite0"])
 def test_the_lite0_presets_put_the_pyramid_where_the_hourglass_was(name):
     from ncf.methods.registry import method_of
@@ -81,3 +89,21 @@ def test_networks_without_imagenet_features_are_left_alone():
     before = {k: v.clone() for k, v in detector.state_dict().items()}
     assert not start_from_imagenet(detector)
     assert all(torch.equal(v, before[k]) for k, v in detector.state_dict().items())
+
+
+def test_ncf_train_with_a_lite0_preset_and_no_weights_is_one_line_naming_the_command(
+    toy_root, tmp_path
+):
+    from typer.testing import CliRunner
+
+    from ncf.app.cli import app
+
+    pretrained_path().unlink(missing_ok=True)
+    out = tmp_path / "run"
+    result = CliRunner().invoke(app, [
+        "train", "--dataset", str(toy_root), "--split", "test", "--obj-ids", "1", "--out",
+        str(out), "--method", "ncf", "--preset", "zoom-lite0", "--steps", "1",
+    ])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    assert "ncf pretrained" in result.output and "Traceback" not in result.output
+    assert not out.exists()
