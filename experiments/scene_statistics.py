@@ -36,10 +36,8 @@ def main() -> None:
     parser.add_argument("--plot", default=None, help="PNG of the histograms")
     args = parser.parse_args()
     obj_ids = None if args.obj_ids is None else {int(v) for v in args.obj_ids.split(",")}
-    stats = {
-        name: {m: getattr(s, f) for m, f in MEASURES.items()}
-        for name, s in ((n, scene_statistics(r, split, obj_ids)) for n, r, split in args.split)
-    }
+    by_split = {name: scene_statistics(root, split, obj_ids) for name, root, split in args.split}
+    stats = {name: {m: getattr(s, f) for m, f in MEASURES.items()} for name, s in by_split.items()}
     head = " / ".join(f"q{int(q * 100)}" for q in QUANTILES)
     for measure in MEASURES:
         print(f"{measure} ({head}):")
@@ -51,7 +49,7 @@ def main() -> None:
                 else "— (no table: fewer than half the objects stand upright)"
             )
             print(f"  {name:>24}: {cells}   (n = {len(values[measure])})")
-    first = scene_statistics(args.split[0][1], args.split[0][2], obj_ids)
+    first = by_split[args.split[0][0]]
     print(f"{args.split[0][0]}: upright share {first.upright_share:.2f}; tabletop options that "
           f"cover it: {' '.join(tabletop_options(first))}")  # fmt: skip
     if args.plot:

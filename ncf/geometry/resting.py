@@ -97,14 +97,13 @@ def resting_poses(mesh: Mesh, min_probability: float = 0.01) -> RestingPoses:
     # planes equal to rounding).
     size = float(np.ptp(vertices, axis=0).max())
     keys = np.round(np.column_stack([normals, offsets / size]) * 1e6).astype(np.int64)
-    _, facet = np.unique(keys, axis=0, return_inverse=True)
+    _, first, facet = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     facet = facet.reshape(-1)
     feet = com - (normals @ com + offsets)[:, None] * normals  # com projected on each plane
     holds = _inside(feet, vertices[faces], normals)
     stable = np.zeros(facet.max() + 1, bool)
     np.logical_or.at(stable, facet, holds)
     weights = np.bincount(facet, weights=angles)
-    first = np.unique(facet, return_index=True)[1]
     total = angles.sum()
     weights, stable_normals = weights[stable], normals[first][stable]
     weights = weights / total

@@ -138,7 +138,8 @@ def compose_view(
     objects = [p.scene_object for p in annotated] + [
         p.scene_object for p in placed if p.obj_id is None
     ]
-    floor = table_object(rng, config, Table(t_cw, R_cw @ _UP), photos)
+    table = Table(t_cw, R_cw @ _UP)
+    floor = table_object(rng, config, table, photos)
     result = render(
         objects, K, config.width, config.height, _lights(rng, config, tabletop, radius, R_cw, t_cw),
         ambient=rng.uniform(0.05, 0.35) * _tint(rng, tabletop) ** 0.5,
@@ -151,7 +152,7 @@ def compose_view(
     rgb = camera_effects(rng, config, rgb)
     return View(
         rgb=rgb, depth=result.depth, K=K, annotated=annotated, instance=result.instance,
-        table=Table(t_cw, R_cw @ _UP),
+        table=table,
     )  # fmt: skip
 
 
