@@ -18,25 +18,29 @@ worker must keep up with.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
 import torch
 from _common import matmul_rate
+from legacy import legacy_optimizer, legacy_step
 from torch.utils.flop_counter import FlopCounterMode
 
 from ncf.config import TrainConfig, ZoomSampleConfig, preset
 from ncf.methods.base import Targets, native_bf16
 from ncf.methods.registry import METHOD_NAMES, method_of
+from ncf.training.loop import make_optimizer
 
 
-def measure(method_name: str, name: str, precision: str, batch: int, data: str, split: str,
-            obj_ids, steps: int, device: str = "cpu", layout: str = "contiguous",
-            samples: ZoomSampleConfig | None = None) -> dict:  # fmt: skip
-    """Median seconds of data preparation and of the model step for one batch, the network's
-    weights in ``layout`` (contiguous or channels_last), zoom mode's examples drawn by
-    ``samples``."""
-    cfg = TrainConfig(data, split, obj_ids, "", preset=name, batch_size=batch,
+def stepper(method_name: str, name: str, precision: str, batch: int, data: str, split: str,
+            obj_ids, device: str = "cpu", layout: str = "contiguous",
+            samples: ZoomSampleConfig | None = None, legacy: bool = False):  # fmt: skip
+    """(prepare, step, gflop) of one configuration, warmed up: ``prepare()`` draws a batch,
+    ``step(items)`` trains on it; the network's weights in ``layout`` (contiguous or
+    channels_last), zoom mode's examples drawn by ``samples``; ``legacy``: the step as it was
+    at 5c6e7e1 (bench/legacy.py; run ``step`` inside ``legacy_step()``)."""
+    cfg = TrainConfig(data, split, obj_ids, "", preset=name, batch_size=batch, optimizer="adam",
                       zoom_samples=samples or ZoomSampleConfig())  # fmt: skip
     model_cfg = preset(name)
     method = method_of(method_name, model_cfg)
@@ -45,7 +49,8 @@ def measure(method_name: str, name: str, precision: str, batch: int, data: str, 
     model = method.network(model_cfg, len(dataset.objects)).to(device)
     if layout == "channels_last":
         model = model.to(memory_format=torch.channels_last)
-    optimizer = torch.optim.Adam(model.parameters(), lr=1e-4)
+    optimizer = (legacy_optimizer(model, 1e-4) if legacy else
+                 make_optimizer(model, dataclasses.replace(cfg, lr=1e-4)))  # fmt: skip
     targets = Targets.of(dataset, torch.device(device))
     rng = np.random.default_rng(0)
 
@@ -57,19 +62,31 @@ def measure(method_name: str, name: str, precision: str, batch: int, data: str, 
         method.loss(model, items.to(device), targets, model_cfg, precision).total.backward()
         optimizer.step()
 
-    step(prepare())  # warm-up
-    with FlopCounterMode(display=False) as counter:
-        step(prepare())
-    data_times, step_times = [], []
-    for _ in range(steps):
-        start = time.perf_counter()
-        items = prepare()
-        data_times.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        step(items)
-        step_times.append(time.perf_counter() - start)
-    return {"data": float(np.median(data_times)), "step": float(np.median(step_times)),
-            "gflop": counter.get_total_flops() / 1e9}  # fmt: skip
+    with legacy_step(legacy):
+        step(prepare())  # warm-up
+        with FlopCounterMode(display=False) as counter:
+            step(prepare())
+    return prepare, step, counter.get_total_flops() / 1e9
+
+
+def measure(steppers: dict, steps: int, rounds: int) -> dict:
+    """Median seconds of data preparation and of the model step per stepper (name →
+    (prepare, step, gflop, legacy)), over ``rounds`` rounds in which they take turns, so that a
+    shared machine's load falls on all of them alike."""
+    times = {name: ([], []) for name in steppers}
+    for _ in range(rounds):
+        for name, (prepare, step, _, legacy) in steppers.items():
+            with legacy_step(legacy):
+                for _ in range(max(steps // rounds, 1)):
+                    start = time.perf_counter()
+                    items = prepare()
+                    times[name][0].append(time.perf_counter() - start)
+                    start = time.perf_counter()
+                    step(items)
+                    times[name][1].append(time.perf_counter() - start)
+    return {name: {"data": float(np.median(data)), "step": float(np.median(step)),
+                   "gflop": steppers[name][2]}
+            for name, (data, step) in times.items()}  # fmt: skip
 
 
 def main() -> None:
@@ -100,6 +117,13 @@ def main() -> None:
     parser.add_argument("--per-view", nargs="+", type=int, default=[ZoomSampleConfig.per_view],
                         help="zoom-mode NCF query points per view (the baselines: this many "
                              "pixels in the mask and as many elsewhere)")  # fmt: skip
+    parser.add_argument("--legacy", action="store_true",
+                        help="also each configuration's step as it was at 5c6e7e1 "
+                             "(bench/legacy.py), the two taking turns")  # fmt: skip
+    parser.add_argument("--recipe-batch", type=int, default=16,
+                        help="with --legacy, each row's views/s also as a ratio to the legacy "
+                             "step at this batch (the recipe's)")  # fmt: skip
+    parser.add_argument("--rounds", type=int, default=1, help="turns the steppers take")
     args = parser.parse_args()
     if min(args.per_view) < 1:
         parser.error(f"--per-view must be at least 1, got {min(args.per_view)}")
@@ -115,21 +139,30 @@ def main() -> None:
           flush=True)  # fmt: skip
     head = ("method", "preset", "prec", "batch", "per view", "data s", "step s", "views/s",
             "GFLOP/step", "of matmul", "data share")  # fmt: skip
-    print(" ".join(f"{h:>10}" for h in head), f"{'layout':>13}", flush=True)
-    configurations = ((m, n, p, lay, b, v) for m in args.methods for n in args.presets
-                      for p in precisions for lay in args.layouts for b in args.batch
-                      for v in args.per_view)  # fmt: skip
-    for method_name, name, precision, layout, batch, per_view in configurations:
+    print(" ".join(f"{h:>10}" for h in head), f"{'layout':>13} {'code':>8} {'× recipe':>8}",
+          flush=True)  # fmt: skip
+    groups = ((m, n, p, lay, v) for m in args.methods for n in args.presets for p in precisions
+              for lay in args.layouts for v in args.per_view)  # fmt: skip
+    codes = (False, True) if args.legacy else (False,)
+    for method_name, name, precision, layout, per_view in groups:
         samples = ZoomSampleConfig(per_view=per_view, mask_pixels=per_view,
                                    other_pixels=per_view)  # fmt: skip
-        r = measure(method_name, name, precision, batch, args.data, args.split, obj_ids,
-                    args.steps, args.device, layout, samples)  # fmt: skip
-        views = batch / (r["data"] + r["step"])
-        rate = r["gflop"] / r["step"] / ceilings[precision]
-        share = r["data"] / (r["data"] + r["step"])
-        print(f"{method_name:>10} {name:>10} {precision:>10} {batch:>10} {per_view:>10} "
-              f"{r['data']:>10.3f} {r['step']:>10.3f} {views:>10.1f} {r['gflop']:>10.1f} "
-              f"{rate:>10.0%} {share:>10.0%} {layout:>13}", flush=True)  # fmt: skip
+        batches = sorted({*args.batch, args.recipe_batch} if args.legacy else set(args.batch))
+        steppers = {(batch, legacy): (*stepper(method_name, name, precision, batch, args.data,
+                                               args.split, obj_ids, args.device, layout,
+                                               samples, legacy), legacy)
+                    for batch in batches for legacy in codes}  # fmt: skip
+        results = measure(steppers, args.steps, args.rounds)
+        views = {key: key[0] / (r["data"] + r["step"]) for key, r in results.items()}
+        recipe = views.get((args.recipe_batch, True))
+        for (batch, legacy), r in results.items():
+            rate = r["gflop"] / r["step"] / ceilings[precision]
+            share = r["data"] / (r["data"] + r["step"])
+            ratio = f"{views[batch, legacy] / recipe:>8.2f}" if recipe else f"{'':>8}"
+            print(f"{method_name:>10} {name:>10} {precision:>10} {batch:>10} {per_view:>10} "
+                  f"{r['data']:>10.3f} {r['step']:>10.3f} {views[batch, legacy]:>10.1f} "
+                  f"{r['gflop']:>10.1f} {rate:>10.0%} {share:>10.0%} {layout:>13} "
+                  f"{'5c6e7e1' if legacy else 'now':>8} {ratio}", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

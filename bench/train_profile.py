@@ -9,8 +9,9 @@ outputs. The data preparation is what one process does per batch without DataLoa
 
 With ``--levers``, the step (data and model, median) of the recipe as it is against the same
 step with one lever changed at a time, in the same run, the levers taking turns in
-``--rounds`` rounds (a shared machine's load falls on all alike): fp32 instead of bf16, the
-network in channels_last, the network through ``torch.compile``.
+``--rounds`` rounds (a shared machine's load falls on all alike): the step as it was at 5c6e7e1
+(bench/legacy.py), fp32 instead of bf16, the network in channels_last, the network through
+``torch.compile``.
 
     OMP_NUM_THREADS=1 .venv/bin/python bench/train_profile.py --data outputs/lmo_real/data \\
         --split val_synth --obj-ids 1,5,6,8,9,10,11,12 [--method ncf] [--preset zoom] \\
@@ -26,6 +27,7 @@ import time
 import numpy as np
 import torch
 from _common import matmul_rate
+from legacy import legacy_optimizer, legacy_step
 from torch.utils.flop_counter import FlopCounterMode
 
 from ncf.config import TrainConfig, preset
@@ -36,7 +38,8 @@ from ncf.training.loop import make_optimizer
 PHASES = ("data", "forward", "loss", "backward", "optimizer")
 
 
-LEVERS = ("as is", "fp32", "channels_last", "torch.compile")
+LEGACY = "5c6e7e1"
+LEVERS = ("as is", LEGACY, "fp32", "channels_last", "torch.compile")
 
 
 def stepper(cfg: TrainConfig, device: str, lever: str = "as is"):
@@ -49,7 +52,8 @@ def stepper(cfg: TrainConfig, device: str, lever: str = "as is"):
     dataset = method.dataset(cfg, cfg.split, model_cfg, cfg.augment, cfg.seed)
     model_cfg = method.prepare(model_cfg, dataset, cfg)
     model = method.network(model_cfg, len(dataset.objects)).to(device)
-    optimizer = make_optimizer(model, cfg)
+    legacy = lever == LEGACY
+    optimizer = legacy_optimizer(model, cfg.lr) if legacy else make_optimizer(model, cfg)
     net = model
     if lever == "channels_last":
         net = model.to(memory_format=torch.channels_last)
@@ -69,6 +73,10 @@ def stepper(cfg: TrainConfig, device: str, lever: str = "as is"):
         return method.collate([dataset[(0, int(i))] for i in keys]).to(device)
 
     def step(times: dict[str, list[float]]) -> None:
+        with legacy_step(legacy):
+            timed_step(times)
+
+    def timed_step(times: dict[str, list[float]]) -> None:
         start = time.perf_counter()
         items = batch()
         sync()

@@ -114,6 +114,11 @@ class CorrespondenceField(nn.Module):
         # W_y·y + W_x·x without building the concatenation: the same numbers, ~4× faster in
         # bf16 on CPU (oneDNN's conv1d path does not use AMX; bench/estimate.py).
         xt = x.transpose(1, 2)
+        device = x.device.type
+        if torch.is_autocast_enabled(device) and x.dtype == torch.float32:
+            # Cast once for all the layers: autocast would cast the strided float32 input again
+            # in each of them (and their gradients back): 15 copies, a quarter of a zoom step.
+            xt = xt.to(torch.get_autocast_dtype(device)).contiguous()
         width = xt.shape[-1]
         y = xt
         for i, layer in enumerate(self.layers):

@@ -9,6 +9,7 @@ input + 1×1(head features) + 1×1(stack output).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -17,6 +18,56 @@ import torch.nn.functional as F
 from torch import nn
 
 from ncf.config import EncoderConfig
+
+
+@functools.lru_cache(maxsize=64)
+def bicubic_matrix(size_in: int, size_out: int, device: str = "cpu") -> torch.Tensor:
+    """(size_out, size_in) float32 matrix A such that A @ x resamples x (…, size_in) to
+    size_out along that axis as ``F.interpolate(mode="bicubic", align_corners=True)`` does:
+    PyTorch's own weights, read off by interpolating the unit vectors (so its cubic kernel and
+    its clamping at the borders come with them)."""
+    eye = torch.eye(size_in, dtype=torch.float64).reshape(size_in, 1, size_in, 1)
+    columns = F.interpolate(eye.expand(-1, -1, -1, 4), size=(size_out, 4), mode="bicubic",
+                            align_corners=True)[:, 0, :, 0]  # fmt: skip
+    return columns.T.to(device=device, dtype=torch.float32).contiguous()
+
+
+def upsample_bicubic(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """``F.interpolate(x, size, mode="bicubic", align_corners=True)`` for x (B, C, h, w), as two
+    matmuls by :func:`bicubic_matrix`, in float32 and returned in x's dtype: the same numbers
+    (1e-6 in float32), and 3-17× faster on CPU, forward and backward, than PyTorch's kernel
+    (bench/train_profile.py), which was 7 % of a zoom training step."""
+    rows = bicubic_matrix(x.shape[-2], size[0], str(x.device))
+    cols = bicubic_matrix(x.shape[-1], size[1], str(x.device))
+    with torch.autocast(x.device.type, enabled=False):
+        return (rows @ x.float() @ cols.T).to(x.dtype)
+
+
+@functools.lru_cache(maxsize=64)
+def halving_matrix(size: int, device: str = "cpu") -> torch.Tensor:
+    """(size // 2, size) float32 matrix that averages each pair of neighbours along an axis."""
+    rows = torch.arange(size // 2)
+    matrix = torch.zeros(size // 2, size)
+    matrix[rows, 2 * rows] = matrix[rows, 2 * rows + 1] = 0.5
+    return matrix.to(device)
+
+
+MATMUL_POOL_SIDE = 64
+"""Maps up to this side are pooled by :func:`halving_matrix` matmuls, larger ones by PyTorch's
+kernel: on CPU the matmuls are 2–7× faster forward and backward on the zoom networks' 8–32 px
+maps and slower beyond 64 px, where their cost grows with the side (bench/train.py)."""
+
+
+def avg_pool_half(x: torch.Tensor) -> torch.Tensor:
+    """``F.avg_pool2d(x, 2, stride=2)`` of x (B, C, h, w), h and w even: on small maps as two
+    matmuls in float32, returned in x's dtype (the same numbers: each output is a mean of four
+    inputs either way)."""
+    h, w = x.shape[-2:]
+    if max(h, w) > MATMUL_POOL_SIDE:
+        return F.avg_pool2d(x, 2, stride=2)
+    rows, cols = halving_matrix(h, str(x.device)), halving_matrix(w, str(x.device))
+    with torch.autocast(x.device.type, enabled=False):
+        return (rows @ x.float() @ cols.T).to(x.dtype)
 
 
 def group_norm(channels: int, groups: int) -> nn.GroupNorm:
@@ -71,8 +122,8 @@ class Hourglass(nn.Module):
         self.up = ResidualBlock(channels, channels, groups)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        low = self.up(self.inner(self.down(F.avg_pool2d(x, 2, stride=2))))
-        up = F.interpolate(low, size=x.shape[-2:], mode="bicubic", align_corners=True)
+        low = self.up(self.inner(self.down(avg_pool_half(x))))
+        up = upsample_bicubic(low, x.shape[-2:])
         return self.skip(x) + up
 
 
@@ -101,7 +152,7 @@ class StackedHourglass(nn.Module):
 
     def forward(self, image: torch.Tensor) -> list[torch.Tensor]:
         """Args: image (B, 3, H, W), H and W divisible by 4·2^depth. Returns: per-stack maps."""
-        x = F.avg_pool2d(self.block1(self.stem(image)), 2, stride=2)
+        x = avg_pool_half(self.block1(self.stem(image)))
         x = self.block3(self.block2(x))
         maps = []
         for i, (hourglass, head, output) in enumerate(

@@ -60,6 +60,7 @@ class StepLog:
 
 
 OPTIMIZERS = {"rmsprop": torch.optim.RMSprop, "adam": torch.optim.Adam, "adamw": torch.optim.AdamW}
+FUSED_OPTIMIZERS = ("adam", "adamw")
 VALIDATION_SEED = 1
 """The validation examples' sampling seed: one for every run, whatever its training seed, so
 that the curves of two seeds of one recipe are measured on the same points (it was seed + 1,
@@ -70,7 +71,10 @@ def make_optimizer(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Opti
     if cfg.optimizer not in OPTIMIZERS:
         why = f"unknown {cfg.optimizer!r}; choose from {', '.join(OPTIMIZERS)}"
         raise DataError("optimizer", None, why)
-    return OPTIMIZERS[cfg.optimizer](model.parameters(), lr=cfg.lr)
+    # Adam's fused kernel: one pass over each parameter instead of the multi-tensor
+    # implementation's several (bench/train.py --legacy)
+    fused = {"fused": True} if cfg.optimizer in FUSED_OPTIMIZERS else {}
+    return OPTIMIZERS[cfg.optimizer](model.parameters(), lr=cfg.lr, **fused)
 
 
 def learning_rate(cfg: TrainConfig, step: int) -> float:
