@@ -54,9 +54,11 @@ class Progress:
         elif not self.quiet and self._due():
             self._line()
 
-    def step(self, log) -> None:
-        """A training step's :class:`ncf.training.loop.StepLog`."""
-        self.postfix = f"loss {log.loss:.4f} (coords {log.coords:.4f}, sdf {log.sdf:.4f})"
+    def step(self, log, terms: tuple[str, str] = ("coords", "sdf")) -> None:
+        """A training step's :class:`ncf.training.loop.StepLog`, its two loss terms named
+        ``terms`` (the method's: :data:`ncf.methods.registry.LOSS_TERMS`)."""
+        first, second = terms
+        self.postfix = f"loss {log.loss:.4f} ({first} {log.coords:.4f}, {second} {log.sdf:.4f})"
         if self.bar is not None:
             self.bar.set_postfix_str(self.postfix, refresh=False)
         self.update(log.step)

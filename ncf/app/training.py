@@ -88,6 +88,7 @@ def restore_snapshot(file: Path, options: dict[str, Any], given: set[str],
 def run_training(cfg: TrainConfig, resume: bool, stop: StopRequest) -> None:
     """Trains until done or stopped; prints the last step, or how to continue, and exits with
     the stop's code (0, 143 for SIGTERM, 130 for SIGINT)."""
+    from ncf.methods.registry import LOSS_TERMS
     from ncf.training.loop import train
     from ncf.training.resume import continue_command
 
@@ -96,7 +97,9 @@ def run_training(cfg: TrainConfig, resume: bool, stop: StopRequest) -> None:
 
     with stop.catching_signals(first_signal), \
             Progress("train", "step", None if cfg.epochs else cfg.steps) as bar:  # fmt: skip
-        logs = train(cfg, resume, bar.step, Progress.named("cache", "instance"), stop)
+        terms = LOSS_TERMS[cfg.method]
+        logs = train(cfg, resume, lambda log: bar.step(log, terms),
+                     Progress.named("cache", "instance"), stop)  # fmt: skip
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if stop.reason is not None:
         if int(os.environ.get("RANK", "0")) == 0:

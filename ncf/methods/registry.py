@@ -31,6 +31,12 @@ METHODS: dict[tuple[str, bool], Method] = {
     ("detector", False): DetectorMethod(),
 }
 METHOD_NAMES = ("ncf", "bl-full", "bl-visib", "detector")
+LOSS_TERMS: dict[str, tuple[str, str]] = {
+    "ncf": ("coords", "sdf"), "bl-full": ("coords", "mask"), "bl-visib": ("coords", "mask"),
+    "detector": ("heatmap", "box"),
+}  # fmt: skip
+"""The names of each method's two loss terms (LossTerms' ``coords`` and ``sdf`` fields, and
+log.csv's columns of those names): what the progress line calls them."""
 
 
 def method_of(name: str, model_cfg: ModelConfig) -> Method:

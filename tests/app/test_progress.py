@@ -39,3 +39,14 @@ def test_an_unknown_total_prints_every_hundred():
             bar.update(done)
     lines = log.getvalue().splitlines()
     assert [line.split()[1] for line in lines] == ["1", "100", "200", "300", "350"]
+
+
+def test_a_training_step_names_its_methods_own_loss_terms():
+    from ncf.methods.registry import LOSS_TERMS, METHOD_NAMES
+    from ncf.training.loop import StepLog
+
+    assert set(LOSS_TERMS) == set(METHOD_NAMES)
+    log = Log()
+    with Progress("train", "step", 1, stream=log, quiet_seconds=0) as bar:
+        bar.step(StepLog(1, 3.5, 2.25, 1.25, 0.1), LOSS_TERMS["detector"])
+    assert "loss 3.5000 (heatmap 2.2500, box 1.2500)" in log.getvalue()
