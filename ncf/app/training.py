@@ -112,8 +112,8 @@ def run_training(cfg: TrainConfig, resume: bool, stop: StopRequest) -> None:
                f"{cfg.out}" if last else f"nothing to do: {cfg.out} is at step {cfg.steps}")
 
 
-def snapshot(run: Path, file: Path, every_hours: float = 0.0) -> None:
-    """``ncf snapshot RUN FILE [--every-hours H]``."""
+def snapshot(run: Path, file: Path, every_hours: float = 0.0, moments: str = "auto") -> None:
+    """``ncf snapshot RUN FILE [--every-hours H] [--moments M]``."""
     import shlex
 
     from ncf.training.snapshot import due, write_snapshot
@@ -123,7 +123,7 @@ def snapshot(run: Path, file: Path, every_hours: float = 0.0) -> None:
         typer.echo(f"{file}: kept, {hours:.2f} h of training behind the run (written every "
                    f"{every_hours:g} h)")  # fmt: skip
         return
-    written = write_snapshot(run, file)
+    written = write_snapshot(run, file, moments)
     size = file.stat().st_size / 1e6
     command = shlex.join(["ncf", "train", "--from-snapshot", str(file), "--out", "DIR"])
     typer.echo(f"{file}: step {written.state.step} of {written.target_steps}, {size:.1f} MB; "

@@ -13,7 +13,14 @@
 No copy of the data and none of the models: the data is rendered again from its recipe where it
 is missing, and the run's models come with it (the dataset's ``models`` folder). So the file
 is the size of the training state: the weights and two moments per weight for Adam (about
-12 bytes per parameter).
+12 bytes per parameter: 3.7 MB for the LM-O eight-object ``zoom`` network).
+
+A larger network (``zoom-lite0``: 3.1 M parameters, 37 MB so) keeps its optimizer's moments in
+bfloat16 (``moments="auto"``: whenever the float32 state would pass :data:`COMPACT_ABOVE_BYTES`;
+8 bytes per parameter, 25 MB for ``zoom-lite0``). The weights stay float32, so only the
+moments' rounding (2⁻⁹ relative) separates the continued run from the run never carried; the
+first Adam steps after the carry see it, and it fades as the moments are updated
+(tests/training/test_long_runs.py bounds it).
 
 ``ncf train --from-snapshot FILE --out DIR`` (:func:`restore`) checks (or renders) the data,
 writes the run folder and trains on from the snapshot's step.
@@ -29,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import torch
 from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 
@@ -41,6 +49,10 @@ from ncf.training.data_recipe import SplitRecipe
 
 FORMAT = "ncf-snapshot-1"
 LOGS = ("log.csv", "val.csv")
+MOMENTS = ("auto", "float32", "bfloat16")
+COMPACT_ABOVE_BYTES = 8_000_000
+"""With ``moments="auto"``, a training state above this size in float32 keeps its optimizer's
+moments in bfloat16."""
 
 
 @dataclass
@@ -60,10 +72,13 @@ class Snapshot:
         return int(self.config["train"]["steps"])
 
 
-def write_snapshot(run_dir: str | Path, file: str | Path) -> Snapshot:
+def write_snapshot(run_dir: str | Path, file: str | Path, moments: str = "auto") -> Snapshot:
     """Writes the snapshot of the run in ``run_dir`` at its last checkpoint to ``file``
     (atomically); returns what it holds. The log rows past the checkpoint (a run killed
-    between two checkpoints) are left out: the continued run logs them again."""
+    between two checkpoints) are left out: the continued run logs them again. ``moments``:
+    the optimizer moments' precision, float32, bfloat16 or auto (see the module docstring)."""
+    if moments not in MOMENTS:
+        raise DataError("--moments", None, f"{moments!r}: choose from {', '.join(MOMENTS)}")
     run = Run.read(run_dir)
     if not run.has_checkpoint():
         raise DataError(run.path / STATE, None, "not found: the run has no checkpoint yet")
@@ -84,9 +99,20 @@ def write_snapshot(run_dir: str | Path, file: str | Path) -> Snapshot:
                             "val": None if val_data is None else val_data.to_json()}),
         **logs,
     }  # fmt: skip
+    tensors = state.tensors()
+    full_bytes = sum(v.numel() * v.element_size() for v in tensors.values())
+    if moments == "bfloat16" or (moments == "auto" and full_bytes > COMPACT_ABOVE_BYTES):
+        tensors = {k: _moment_in_bfloat16(k, v) for k, v in tensors.items()}
     with atomic_path(Path(file)) as tmp:
-        save_file(state.tensors(), str(tmp), metadata=metadata)
+        save_file(tensors, str(tmp), metadata=metadata)
     return snapshot
+
+
+def _moment_in_bfloat16(key: str, value):
+    """An optimizer state's float32 tensor (a moment; not its step count) in bfloat16."""
+    if key.startswith("opt.") and value.dtype.is_floating_point and value.dim() > 0:
+        return value.to(torch.bfloat16)
+    return value
 
 
 def due(run_dir: str | Path, file: str | Path, every_hours: float) -> float | None:
@@ -129,6 +155,8 @@ def read_snapshot(file: str | Path) -> Snapshot:
         val_data = None if data["val"] is None else SplitRecipe.from_json(data["val"])
     except (KeyError, TypeError, ValueError) as error:
         raise DataError(file, field, f"not a snapshot's ({error!r})") from None
+    # moments kept in bfloat16 train on in float32, as the optimizer holds them
+    tensors = {k: v.float() if v.dtype == torch.bfloat16 else v for k, v in tensors.items()}
     state = TrainingState.from_tensors(tensors, file)
     return Snapshot(state, config, {n: metadata.get(n, "") for n in LOGS}, train_data, val_data)
 

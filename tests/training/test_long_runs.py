@@ -178,6 +178,36 @@ def test_a_snapshot_is_compact_and_holds_the_whole_state(rendered, straight, tmp
         read_snapshot(bad)
 
 
+def test_a_snapshot_with_bfloat16_moments_continues_close_to_the_straight_run(rendered, straight,
+                                                                             tmp_path):  # fmt: skip
+    train(recipe(rendered, tmp_path / "a", workers=2), stop=StopAt(7))
+    full, compact = tmp_path / "full.safetensors", tmp_path / "compact.safetensors"
+    write_snapshot(tmp_path / "a", full, moments="float32")
+    written = write_snapshot(tmp_path / "a", compact, moments="bfloat16")
+    moments = sum(v.numel() for s in written.state.optimizer.values() for k, v in s.items()
+                  if k != "step")  # fmt: skip
+    saved = full.stat().st_size - compact.stat().st_size
+    assert abs(saved - 2 * moments) < 4096  # 4 → 2 bytes each, the header's offsets apart
+    state, exact = read_snapshot(compact).state, written.state
+    assert all(torch.equal(state.model[k], exact.model[k]) for k in exact.model)  # weights: exact
+    for index, entries in exact.optimizer.items():
+        for name, value in entries.items():
+            restored = state.optimizer[index][name]
+            assert restored.dtype == value.dtype
+            if name != "step":
+                assert torch.equal(restored, value.bfloat16().float())
+    shutil.rmtree(tmp_path / "a")
+    restore(read_snapshot(compact), tmp_path / "b")
+    train(stored_train_config(tmp_path / "b"), resume=True)
+    ours, theirs = weights(tmp_path / "b"), weights(straight)
+    # the moments' rounding moves the five remaining Adam steps by a little of their size
+    change = sum((ours[k] - theirs[k]).norm() ** 2 for k in theirs) ** 0.5
+    total = sum(theirs[k].norm() ** 2 for k in theirs) ** 0.5
+    assert 0 < change < 1e-4 * total
+    with pytest.raises(DataError, match="--moments"):
+        write_snapshot(straight, tmp_path / "c.safetensors", moments="float16")
+
+
 def test_a_snapshot_is_replaced_only_after_the_hours_of_training_asked(rendered, tmp_path):
     file = tmp_path / "s.safetensors"
     train(recipe(rendered, tmp_path / "run"), stop=StopAt(7))

@@ -85,13 +85,17 @@ def snapshot_command(
         help="Keep FILE when it is a snapshot of this run less than this many hours of training "
              "behind it (a tracked file's history stays small; 0: always write).",
         metavar="HOURS")] = 0.0,
+    moments: Annotated[str, typer.Option(
+        help="The optimizer moments' precision: float32 (the run goes on bit for bit), "
+             "bfloat16 (8 instead of 12 bytes per parameter) or auto (bfloat16 above 8 MB).",
+        metavar="auto|float32|bfloat16")] = "auto",
 ) -> None:  # fmt: skip
     """Write one file that continues the run on another machine (weights, optimizer, random
     state, config, logs and its data's recipe and digests): `ncf train --from-snapshot`."""
     from ncf.app.training import snapshot
 
     check_number(every_hours, "--every-hours")
-    snapshot(run, file, every_hours)
+    snapshot(run, file, every_hours, moments)
 
 
 @commands.command("pretrained")
