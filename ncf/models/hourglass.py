@@ -25,11 +25,13 @@ def bicubic_matrix(size_in: int, size_out: int, device: str = "cpu") -> torch.Te
     """(size_out, size_in) float32 matrix A such that A @ x resamples x (…, size_in) to
     size_out along that axis as ``F.interpolate(mode="bicubic", align_corners=True)`` does:
     PyTorch's own weights, read off by interpolating the unit vectors (so its cubic kernel and
-    its clamping at the borders come with them)."""
-    eye = torch.eye(size_in, dtype=torch.float64).reshape(size_in, 1, size_in, 1)
-    columns = F.interpolate(eye.expand(-1, -1, -1, 4), size=(size_out, 4), mode="bicubic",
-                            align_corners=True)[:, 0, :, 0]  # fmt: skip
-    return columns.T.to(device=device, dtype=torch.float32).contiguous()
+    its clamping at the borders come with them). Cached, so built outside inference mode
+    (a tensor made there could not take part in a later training step)."""
+    with torch.inference_mode(False), torch.no_grad():
+        eye = torch.eye(size_in, dtype=torch.float64).reshape(size_in, 1, size_in, 1)
+        columns = F.interpolate(eye.expand(-1, -1, -1, 4), size=(size_out, 4), mode="bicubic",
+                                align_corners=True)[:, 0, :, 0]  # fmt: skip
+        return columns.T.to(device=device, dtype=torch.float32).contiguous()
 
 
 def upsample_bicubic(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
@@ -45,11 +47,13 @@ def upsample_bicubic(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
 
 @functools.lru_cache(maxsize=64)
 def halving_matrix(size: int, device: str = "cpu") -> torch.Tensor:
-    """(size // 2, size) float32 matrix that averages each pair of neighbours along an axis."""
-    rows = torch.arange(size // 2)
-    matrix = torch.zeros(size // 2, size)
-    matrix[rows, 2 * rows] = matrix[rows, 2 * rows + 1] = 0.5
-    return matrix.to(device)
+    """(size // 2, size) float32 matrix that averages each pair of neighbours along an axis
+    (cached, so built outside inference mode as :func:`bicubic_matrix` is)."""
+    with torch.inference_mode(False), torch.no_grad():
+        rows = torch.arange(size // 2)
+        matrix = torch.zeros(size // 2, size)
+        matrix[rows, 2 * rows] = matrix[rows, 2 * rows + 1] = 0.5
+        return matrix.to(device)
 
 
 MATMUL_POOL_SIDE = 64

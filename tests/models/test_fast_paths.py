@@ -6,7 +6,7 @@ import torch.nn.functional as F
 
 from ncf.config import FieldConfig
 from ncf.models.field import CorrespondenceField
-from ncf.models.hourglass import avg_pool_half, bicubic_matrix, upsample_bicubic
+from ncf.models.hourglass import avg_pool_half, bicubic_matrix, halving_matrix, upsample_bicubic
 
 
 @pytest.mark.parametrize(
@@ -135,3 +135,14 @@ def test_a_zoom_network_computes_what_pytorchs_kernels_compute(monkeypatch):
     reference = run()
     for a, b in zip(ours, reference, strict=True):
         assert torch.allclose(a, b, rtol=1e-4, atol=1e-5 * b.abs().max().item())
+
+
+def test_matrices_first_built_in_inference_mode_serve_a_later_training_step():
+    bicubic_matrix.cache_clear()
+    halving_matrix.cache_clear()
+    with torch.inference_mode():
+        upsample_bicubic(torch.randn(1, 2, 5, 5), (10, 10))
+        avg_pool_half(torch.randn(1, 2, 10, 10))
+    x = torch.randn(1, 2, 5, 5, requires_grad=True)
+    (avg_pool_half(upsample_bicubic(x, (10, 10))).sum()).backward()
+    assert x.grad is not None and torch.isfinite(x.grad).all()
