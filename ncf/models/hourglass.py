@@ -37,8 +37,9 @@ def bicubic_matrix(size_in: int, size_out: int, device: str = "cpu") -> torch.Te
 def upsample_bicubic(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
     """``F.interpolate(x, size, mode="bicubic", align_corners=True)`` for x (B, C, h, w), as two
     matmuls by :func:`bicubic_matrix`, in float32 and returned in x's dtype: the same numbers
-    (1e-6 in float32), and 3-17× faster on CPU, forward and backward, than PyTorch's kernel
-    (bench/train_profile.py), which was 7 % of a zoom training step."""
+    (1e-6 in float32), and on CPU 3–8× faster than PyTorch's kernel, forward and backward, on
+    4–32 px maps, 1.4–2× on 64–120 px ones (bench/kernels.py); the kernel was 7 % of a zoom
+    training step."""
     rows = bicubic_matrix(x.shape[-2], size[0], str(x.device))
     cols = bicubic_matrix(x.shape[-1], size[1], str(x.device))
     with torch.autocast(x.device.type, enabled=False):
@@ -56,10 +57,11 @@ def halving_matrix(size: int, device: str = "cpu") -> torch.Tensor:
         return matrix.to(device)
 
 
-MATMUL_POOL_SIDE = 64
-"""Maps up to this side are pooled by :func:`halving_matrix` matmuls, larger ones by PyTorch's
-kernel: on CPU the matmuls are 2–7× faster forward and backward on the zoom networks' 8–32 px
-maps and slower beyond 64 px, where their cost grows with the side (bench/train.py)."""
+MATMUL_POOL_SIDES = (16, 48)
+"""Maps whose larger side lies in this range are pooled by :func:`halving_matrix` matmuls,
+others by PyTorch's kernel: on CPU (bf16, forward and backward; bench/kernels.py) the matmuls
+are 1.9–2.0× faster on 16–40 px maps, 0.5–0.6× on 4–8 px ones (where PyTorch's kernel is
+cheap) and level from 64 px on, where their cost grows with the side."""
 
 
 def avg_pool_half(x: torch.Tensor) -> torch.Tensor:
@@ -67,7 +69,8 @@ def avg_pool_half(x: torch.Tensor) -> torch.Tensor:
     matmuls in float32, returned in x's dtype (the same numbers: each output is a mean of four
     inputs either way)."""
     h, w = x.shape[-2:]
-    if max(h, w) > MATMUL_POOL_SIDE:
+    low, high = MATMUL_POOL_SIDES
+    if not low <= max(h, w) <= high:
         return F.avg_pool2d(x, 2, stride=2)
     rows, cols = halving_matrix(h, str(x.device)), halving_matrix(w, str(x.device))
     with torch.autocast(x.device.type, enabled=False):

@@ -91,7 +91,7 @@ def test_the_field_casts_its_input_once_to_the_same_numbers():
     assert (grads[0] - grads[1]).norm() < 2**-7 * grads[1].norm()  # bfloat16's rounding
 
 
-@pytest.mark.parametrize("shape", [(2, 3, 8, 6), (1, 2, 64, 32), (1, 2, 66, 4)])
+@pytest.mark.parametrize("shape", [(2, 3, 8, 6), (1, 2, 32, 16), (1, 2, 64, 32), (1, 2, 66, 4)])
 def test_halving_is_average_pooling(shape):
     torch.manual_seed(0)
     x = torch.randn(*shape, requires_grad=True)
