@@ -12,7 +12,12 @@ worker must keep up with.
 
     OMP_NUM_THREADS=1 .venv/bin/python bench/train.py --data outputs/demo_training/data \\
         [--methods ncf bl-full] [--presets tiny zoom] [--batch 4 16] [--steps 5] [--obj-ids 1] \\
-        [--precisions fp32 bf16] [--layouts contiguous channels_last] [--per-view 1024 4096]
+        [--precisions fp32 bf16] [--layouts contiguous channels_last] [--per-view 1024 4096] \
+        [--legacy --rounds 4]
+
+With ``--legacy``, each configuration's step as it was at 5c6e7e1 (bench/legacy.py) is timed
+beside the step as it is, the two taking turns in ``--rounds`` rounds, and every row gets its
+views/s as a ratio to the legacy step at the recipe's batch (``--recipe-batch``, 16).
 """
 
 from __future__ import annotations
