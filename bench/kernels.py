@@ -17,7 +17,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ncf.models.hourglass import halving_matrix, upsample_bicubic
+from ncf.models.hourglass import pool_by_matmuls, upsample_bicubic
 
 SHAPES = ((16, 64, 4, 4), (16, 64, 8, 8), (16, 32, 16, 16), (16, 32, 32, 32), (4, 256, 30, 40),
           (4, 256, 64, 64), (4, 128, 120, 160))  # fmt: skip
@@ -43,11 +43,6 @@ def forward_backward(function, x: torch.Tensor):
     return step
 
 
-def matmul_pool(x: torch.Tensor) -> torch.Tensor:
-    rows, cols = halving_matrix(x.shape[-2]), halving_matrix(x.shape[-1])
-    return (rows @ x.float() @ cols.T).to(x.dtype)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
@@ -65,7 +60,7 @@ def main() -> None:
         ours = seconds(forward_backward(lambda v, up=up: upsample_bicubic(v, up), x),
                        args.repeats)  # fmt: skip
         pool = seconds(forward_backward(lambda v: F.avg_pool2d(v, 2, stride=2), x), args.repeats)
-        pooled = seconds(forward_backward(matmul_pool, x), args.repeats)
+        pooled = seconds(forward_backward(pool_by_matmuls, x), args.repeats)
         print(f"{shape!s:>22} {1e3 * theirs:>9.2f} {1e3 * ours:>9.2f} {theirs / ours:>6.1f} "
               f"{1e3 * pool:>9.2f} {1e3 * pooled:>9.2f} {pool / pooled:>6.1f}")  # fmt: skip
 

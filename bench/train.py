@@ -23,7 +23,6 @@ views/s as a ratio to the legacy step at the recipe's batch (``--recipe-batch``,
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 import numpy as np
@@ -46,7 +45,7 @@ def stepper(method_name: str, name: str, precision: str, batch: int, data: str, 
     channels_last), zoom mode's examples drawn by ``samples``; ``legacy``: the step as it was
     at 5c6e7e1 (bench/legacy.py; run ``step`` inside ``legacy_step()``)."""
     cfg = TrainConfig(data, split, obj_ids, "", preset=name, batch_size=batch, optimizer="adam",
-                      zoom_samples=samples or ZoomSampleConfig())  # fmt: skip
+                      lr=1e-4, zoom_samples=samples or ZoomSampleConfig())  # fmt: skip
     model_cfg = preset(name)
     method = method_of(method_name, model_cfg)
     dataset = method.dataset(cfg, split, model_cfg, True, 0)
@@ -54,8 +53,7 @@ def stepper(method_name: str, name: str, precision: str, batch: int, data: str, 
     model = method.network(model_cfg, len(dataset.objects)).to(device)
     if layout == "channels_last":
         model = model.to(memory_format=torch.channels_last)
-    optimizer = (legacy_optimizer(model, 1e-4) if legacy else
-                 make_optimizer(model, dataclasses.replace(cfg, lr=1e-4)))  # fmt: skip
+    optimizer = legacy_optimizer(model, cfg.lr) if legacy else make_optimizer(model, cfg)
     targets = Targets.of(dataset, torch.device(device))
     rng = np.random.default_rng(0)
 

@@ -20,61 +20,77 @@ from torch import nn
 from ncf.config import EncoderConfig
 
 
-@functools.lru_cache(maxsize=64)
+def _constant(build):
+    """``build`` cached by its arguments, and run outside inference mode: a tensor made there
+    (by an estimate that came first) could not take part in a later training step."""
+
+    @functools.lru_cache(maxsize=64)
+    @functools.wraps(build)
+    def cached(*args):
+        with torch.inference_mode(False), torch.no_grad():
+            return build(*args)
+
+    return cached
+
+
+@_constant
 def bicubic_matrix(size_in: int, size_out: int, device: str = "cpu") -> torch.Tensor:
     """(size_out, size_in) float32 matrix A such that A @ x resamples x (…, size_in) to
     size_out along that axis as ``F.interpolate(mode="bicubic", align_corners=True)`` does:
     PyTorch's own weights, read off by interpolating the unit vectors (so its cubic kernel and
-    its clamping at the borders come with them). Cached, so built outside inference mode
-    (a tensor made there could not take part in a later training step)."""
-    with torch.inference_mode(False), torch.no_grad():
-        eye = torch.eye(size_in, dtype=torch.float64).reshape(size_in, 1, size_in, 1)
-        columns = F.interpolate(eye.expand(-1, -1, -1, 4), size=(size_out, 4), mode="bicubic",
-                                align_corners=True)[:, 0, :, 0]  # fmt: skip
-        return columns.T.to(device=device, dtype=torch.float32).contiguous()
+    its clamping at the borders come with them)."""
+    eye = torch.eye(size_in, dtype=torch.float64).reshape(size_in, 1, size_in, 1)
+    columns = F.interpolate(eye.expand(-1, -1, -1, 4), size=(size_out, 4), mode="bicubic",
+                            align_corners=True)[:, 0, :, 0]  # fmt: skip
+    return columns.T.to(device=device, dtype=torch.float32).contiguous()
+
+
+@_constant
+def halving_matrix(size: int, device: str = "cpu") -> torch.Tensor:
+    """(size // 2, size) float32 matrix that averages each pair of neighbours along an axis."""
+    rows = torch.arange(size // 2)
+    matrix = torch.zeros(size // 2, size)
+    matrix[rows, 2 * rows] = matrix[rows, 2 * rows + 1] = 0.5
+    return matrix.to(device)
+
+
+def separable(x: torch.Tensor, rows: torch.Tensor, cols: torch.Tensor) -> torch.Tensor:
+    """rows @ x @ colsᵀ for x (B, C, h, w), in float32 whatever the autocast, returned in x's
+    dtype: a resampling of each map by one matrix per axis."""
+    with torch.autocast(x.device.type, enabled=False):
+        return (rows @ x.float() @ cols.T).to(x.dtype)
 
 
 def upsample_bicubic(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
     """``F.interpolate(x, size, mode="bicubic", align_corners=True)`` for x (B, C, h, w), as two
-    matmuls by :func:`bicubic_matrix`, in float32 and returned in x's dtype: the same numbers
-    (1e-6 in float32), and on CPU 3–8× faster than PyTorch's kernel, forward and backward, on
-    4–32 px maps, 1.4–2× on 64–120 px ones (bench/kernels.py); the kernel was 7 % of a zoom
-    training step."""
-    rows = bicubic_matrix(x.shape[-2], size[0], str(x.device))
-    cols = bicubic_matrix(x.shape[-1], size[1], str(x.device))
-    with torch.autocast(x.device.type, enabled=False):
-        return (rows @ x.float() @ cols.T).to(x.dtype)
+    matmuls by :func:`bicubic_matrix`: the same numbers (1e-6 in float32), and on CPU 3–8×
+    faster than PyTorch's kernel, forward and backward, on 4–32 px maps, 1.4–2× on 64–120 px
+    ones (bench/kernels.py); the kernel was 7 % of a zoom training step."""
+    device = str(x.device)
+    return separable(x, bicubic_matrix(x.shape[-2], size[0], device),
+                     bicubic_matrix(x.shape[-1], size[1], device))  # fmt: skip
 
 
-@functools.lru_cache(maxsize=64)
-def halving_matrix(size: int, device: str = "cpu") -> torch.Tensor:
-    """(size // 2, size) float32 matrix that averages each pair of neighbours along an axis
-    (cached, so built outside inference mode as :func:`bicubic_matrix` is)."""
-    with torch.inference_mode(False), torch.no_grad():
-        rows = torch.arange(size // 2)
-        matrix = torch.zeros(size // 2, size)
-        matrix[rows, 2 * rows] = matrix[rows, 2 * rows + 1] = 0.5
-        return matrix.to(device)
+def pool_by_matmuls(x: torch.Tensor) -> torch.Tensor:
+    """``F.avg_pool2d(x, 2, stride=2)`` of x (B, C, h, w), h and w even, as two matmuls by
+    :func:`halving_matrix` (the same numbers: each output is a mean of four inputs)."""
+    device = str(x.device)
+    return separable(x, halving_matrix(x.shape[-2], device), halving_matrix(x.shape[-1], device))
 
 
 MATMUL_POOL_SIDES = (16, 48)
-"""Maps whose larger side lies in this range are pooled by :func:`halving_matrix` matmuls,
-others by PyTorch's kernel: on CPU (bf16, forward and backward; bench/kernels.py) the matmuls
-are 1.9–2.0× faster on 16–40 px maps, 0.5–0.6× on 4–8 px ones (where PyTorch's kernel is
-cheap) and level from 64 px on, where their cost grows with the side."""
+"""Maps whose larger side lies in this range are pooled by :func:`pool_by_matmuls`, others by
+PyTorch's kernel: on CPU (bf16, forward and backward; bench/kernels.py) the matmuls are
+1.9–2.0× faster on 16–40 px maps, 0.5–0.6× on 4–8 px ones (where PyTorch's kernel is cheap) and
+level from 64 px on, where their cost grows with the side."""
 
 
 def avg_pool_half(x: torch.Tensor) -> torch.Tensor:
-    """``F.avg_pool2d(x, 2, stride=2)`` of x (B, C, h, w), h and w even: on small maps as two
-    matmuls in float32, returned in x's dtype (the same numbers: each output is a mean of four
-    inputs either way)."""
-    h, w = x.shape[-2:]
+    """``F.avg_pool2d(x, 2, stride=2)``, by :func:`pool_by_matmuls` where that is faster."""
     low, high = MATMUL_POOL_SIDES
-    if not low <= max(h, w) <= high:
-        return F.avg_pool2d(x, 2, stride=2)
-    rows, cols = halving_matrix(h, str(x.device)), halving_matrix(w, str(x.device))
-    with torch.autocast(x.device.type, enabled=False):
-        return (rows @ x.float() @ cols.T).to(x.dtype)
+    if low <= max(x.shape[-2:]) <= high:
+        return pool_by_matmuls(x)
+    return F.avg_pool2d(x, 2, stride=2)
 
 
 def group_norm(channels: int, groups: int) -> nn.GroupNorm:

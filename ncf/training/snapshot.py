@@ -28,6 +28,7 @@ writes the run folder and trains on from the snapshot's step.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -99,20 +100,21 @@ def write_snapshot(run_dir: str | Path, file: str | Path, moments: str = "auto")
                             "val": None if val_data is None else val_data.to_json()}),
         **logs,
     }  # fmt: skip
-    tensors = state.tensors()
-    full_bytes = sum(v.numel() * v.element_size() for v in tensors.values())
+    stored = state
+    full_bytes = sum(v.numel() * v.element_size() for v in state.tensors().values())
     if moments == "bfloat16" or (moments == "auto" and full_bytes > COMPACT_ABOVE_BYTES):
-        tensors = {k: _moment_in_bfloat16(k, v) for k, v in tensors.items()}
+        stored = dataclasses.replace(state, optimizer={
+            index: {name: _in_bfloat16(value) for name, value in entries.items()}
+            for index, entries in state.optimizer.items()
+        })  # fmt: skip
     with atomic_path(Path(file)) as tmp:
-        save_file(tensors, str(tmp), metadata=metadata)
+        save_file(stored.tensors(), str(tmp), metadata=metadata)
     return snapshot
 
 
-def _moment_in_bfloat16(key: str, value):
-    """An optimizer state's float32 tensor (a moment; not its step count) in bfloat16."""
-    if key.startswith("opt.") and value.dtype.is_floating_point and value.dim() > 0:
-        return value.to(torch.bfloat16)
-    return value
+def _in_bfloat16(value: torch.Tensor) -> torch.Tensor:
+    """An optimizer's moment in bfloat16; its step count (a scalar) as it is."""
+    return value.to(torch.bfloat16) if value.dtype.is_floating_point and value.dim() > 0 else value
 
 
 def due(run_dir: str | Path, file: str | Path, every_hours: float) -> float | None:
