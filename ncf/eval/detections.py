@@ -9,6 +9,15 @@ detection is matched greedily, best score first, to the unmatched GT instance of
 the largest IoU ≥ 0.5. Recall is reported against two GT boxes: the whole silhouette
 (``bbox_obj``, what ``ncf`` detectors predict) and the visible part (``bbox_visib``, what BOP's
 default detections box).
+
+Precision needs a detector used without known instance counts, as on a user's photograph: every
+detection of a target object in a target image counts (:func:`precision_recall`), matched
+greedily, best score first, to the annotated instances of its object by whole-box IoU ≥ 0.5. A
+match with a valid GT instance is a true positive; one with an annotated instance that is not
+valid (less visible than the ``inst_count`` counted) is neither true nor false; an unmatched
+detection is a false positive. Swept over the score, that gives the precision-recall curve, its
+average precision, and the score threshold of the best F1: the threshold a run's detector is
+given, chosen on renders (the real images are only checked with it).
 """
 
 from __future__ import annotations
@@ -114,6 +123,85 @@ def evaluate_detections(dataset_root: str | Path, split: str, detections_path: s
             every[key] += c[key]
     rows.append(_row("all", every))
     return DetectionScores(rows)
+
+
+@dataclass
+class PrecisionRecall:
+    """Detections of target objects by descending score, each marked true positive, false
+    positive or ignored (matched to an instance outside the valid ones); ``instances``: the
+    valid GT instances."""
+
+    scores: np.ndarray
+    """(N,) float: the detections' scores, descending."""
+    outcome: np.ndarray
+    """(N,) int8: 1 true positive, 0 false positive, −1 ignored."""
+    instances: int
+
+    def at(self, threshold: float) -> dict:
+        """Detections, precision, recall and F1 of the detections scoring ≥ ``threshold``."""
+        kept = self.outcome[self.scores >= threshold]
+        true, false = int((kept == 1).sum()), int((kept == 0).sum())
+        precision = true / (true + false) if true + false else 1.0
+        recall = true / self.instances if self.instances else 0.0
+        f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+        return {"threshold": float(threshold), "detections": true + false,
+                "precision": precision, "recall": recall, "f1": f1}  # fmt: skip
+
+    def best_f1(self) -> dict:
+        """:meth:`at` the threshold of the best F1 (ties: the highest threshold); a threshold
+        is a detection's score, so that the detection itself is kept."""
+        candidates = np.unique(self.scores[self.outcome >= 0])
+        if not len(candidates):
+            return self.at(1.0)
+        return max((self.at(t) for t in candidates[::-1]), key=lambda row: row["f1"])
+
+    def average_precision(self) -> float:
+        """Area under the precision-recall curve, precision made monotone (the envelope, as in
+        PASCAL VOC since 2010 and COCO), summed over the recall steps."""
+        counted = self.outcome[self.outcome >= 0]
+        if not self.instances or not len(counted):
+            return 0.0
+        true = np.cumsum(counted == 1)
+        precision = true / np.arange(1, len(counted) + 1)
+        envelope = np.maximum.accumulate(precision[::-1])[::-1]
+        return float(envelope[counted == 1].sum() / self.instances)
+
+
+def precision_recall(dataset_root: str | Path, split: str, detections_path: str | Path,
+                     targets_path: str | Path | None = None) -> PrecisionRecall:  # fmt: skip
+    """Every detection of a target object in a target image marked against the annotations (the
+    module docstring says how)."""
+    dataset = BopDataset(dataset_root)
+    path = Path(targets_path) if targets_path else dataset.targets_path(split)
+    if not path.is_file():
+        raise DataError(path, None, "targets file not found (pass --targets)")
+    targets = [t for t in load_targets(path) if t.obj_id is not None]
+    images = by_image(load_detections(detections_path, obj_ids=set(dataset.models_info())))
+    wanted: dict[tuple[int, int], dict[int, int]] = defaultdict(dict)
+    for t in targets:
+        wanted[(t.scene_id, t.im_id)][t.obj_id] = t.inst_count or 1
+    scores, outcome, instances, scene = [], [], 0, None
+    for (scene_id, im_id), quota in sorted(wanted.items()):
+        if scene is None or scene.scene_id != scene_id:
+            scene = dataset.scene(split, scene_id)
+        gts, infos = (scene.gt or {}).get(im_id, []), (scene.gt_info or {}).get(im_id, [])
+        order = sorted(range(len(gts)), key=lambda i: -infos[i].visib_fract)
+        left, valid = dict(quota), set()
+        for i in order:
+            if left.get(gts[i].obj_id, 0) > 0:
+                left[gts[i].obj_id] -= 1
+                valid.add(i)
+        instances += len(valid)
+        annotated = [i for i in order if gts[i].obj_id in quota]
+        found = [d for d in images.get((scene_id, im_id), []) if d.obj_id in quota]
+        matched = greedy_match(found, [(gts[i].obj_id, infos[i].bbox_obj) for i in annotated])
+        marks = {id(det): 1 if annotated[g] in valid else -1 for g, det in matched.items()}
+        for det in found:
+            scores.append(det.score)
+            outcome.append(marks.get(id(det), 0))
+    order = np.argsort(-np.asarray(scores, dtype=float), kind="stable")
+    return PrecisionRecall(np.asarray(scores, dtype=float)[order],
+                           np.asarray(outcome, dtype=np.int8)[order], instances)  # fmt: skip
 
 
 def _row(label: str, c: dict) -> dict:

@@ -301,15 +301,35 @@ def format_evaluation(ev: Evaluation) -> str:
                       "per visible fraction:", markdown_table(ev.per_visibility)])  # fmt: skip
 
 
+PRECISION_THRESHOLDS = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+"""The scores at which ``ncf evaluate --detections`` tabulates precision and recall."""
+
+
 def evaluate_detections_to_folder(dataset_root: str | Path, detections: str | Path,
                                   out: str | Path, split: str | None = None,
                                   targets: str | Path | None = None) -> str:  # fmt: skip
-    """``ncf evaluate --detections``: writes detection_scores.{json,md} into ``out`` and returns
-    the table (see :mod:`ncf.eval.detections`)."""
-    from ncf.eval.detections import evaluate_detections
+    """``ncf evaluate --detections``: writes detection_scores.{json,md} (recall per object) and
+    detection_precision.{json,md} (the precision-recall sweep, its average precision and the
+    threshold of the best F1) into ``out`` and returns the tables (see
+    :mod:`ncf.eval.detections`)."""
+    from ncf.eval.detections import evaluate_detections, precision_recall
 
-    scores = evaluate_detections(dataset_root, split or "test", detections, targets)
+    split = split or "test"
+    scores = evaluate_detections(dataset_root, split, detections, targets)
+    curve = precision_recall(dataset_root, split, detections, targets)
+    best = curve.best_f1()
+    sweep = [curve.at(t) for t in PRECISION_THRESHOLDS]
+    precision = {"average_precision": curve.average_precision(), "instances": curve.instances,
+                 "best_f1": best, "sweep": sweep}  # fmt: skip
     table = markdown_table(scores.rows)
+    chosen = {**best, "threshold": f"{best['threshold']:.3f} (best F1)"}
+    sweep_table = markdown_table([*sweep, chosen])
     save_json(Path(out) / "detection_scores.json", scores.rows)
     write_text(Path(out) / "detection_scores.md", table)
-    return f"detections of {detections}:\n{table}wrote {Path(out) / 'detection_scores.json'}"
+    save_json(Path(out) / "detection_precision.json", precision)
+    write_text(Path(out) / "detection_precision.md",
+               f"average precision {precision['average_precision']:.4f}\n\n{sweep_table}")
+    return (f"detections of {detections}:\n{table}"
+            f"precision against the score (AP {precision['average_precision']:.4f}, every "
+            f"detection of a target object):\n{sweep_table}"
+            f"wrote {Path(out) / 'detection_scores.json'}, detection_precision.json")

@@ -42,6 +42,10 @@ def test_train_detect_estimate_evaluate(runs, toy_root, tmp_path):
     invoke("evaluate", "--dataset", toy_root, "--detections", dets, "--out", tmp_path / "eval")
     rows = json.loads((tmp_path / "eval" / "detection_scores.json").read_text())
     assert rows[-1]["obj_id"] == "all" and 0.0 <= rows[-1]["recall_bbox_obj"] <= 1.0
+    precision = json.loads((tmp_path / "eval" / "detection_precision.json").read_text())
+    assert precision["instances"] == rows[-1]["instances"]
+    # the sweep counts every detection: at its lowest score it finds what the best boxes did
+    assert precision["sweep"][0]["recall"] >= rows[-1]["recall_bbox_obj"] - 1e-9
     for name, source in (("own", ["--run", runs / "detector"]), ("gt", ["--detections", "gt"]),
                          ("file", ["--detections", dets])):  # fmt: skip
         csv = tmp_path / f"ncf{name}_toy-test.csv"

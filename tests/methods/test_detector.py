@@ -111,6 +111,45 @@ def test_only_the_best_inst_count_boxes_of_a_target_object_count(toy_root, tmp_p
     assert recall(decoys + truths) == 0.0
 
 
+def test_precision_recall_by_hand():
+    from ncf.eval.detections import PrecisionRecall
+
+    # three valid instances; detections: hit, false, hit, an ignored one (a hidden instance)
+    curve = PrecisionRecall(np.array([0.9, 0.8, 0.7, 0.6]), np.array([1, 0, 1, -1], np.int8), 3)
+    assert curve.at(0.85) == {"threshold": 0.85, "detections": 1, "precision": 1.0,
+                              "recall": pytest.approx(1 / 3), "f1": pytest.approx(0.5)}
+    assert curve.at(0.6)["detections"] == 3  # the ignored detection counts neither way
+    assert curve.at(0.95)["precision"] == 1.0 and curve.at(0.95)["recall"] == 0.0
+    best = curve.best_f1()
+    assert best["threshold"] == 0.7 and best["f1"] == pytest.approx(2 / 3)
+    # precisions 1, 1/2, 2/3 at the three counted ones; envelope 1, 2/3, 2/3; the hits' sum / 3
+    assert curve.average_precision() == pytest.approx((1 + 2 / 3) / 3)
+
+
+def test_decoys_cost_precision_not_recall_and_the_best_threshold_drops_them(toy_root, tmp_path):
+    from ncf.bop import BopDataset
+    from ncf.eval.detections import precision_recall
+
+    source = GtDetections(BopDataset(toy_root), "test")
+    found = [d for im_id in range(3) for d in source.detect(1, im_id, None, None)[0]]
+    truths = [Detection(d.scene_id, d.im_id, d.obj_id, d.bbox, 0.9) for d in found]
+    decoys = [Detection(d.scene_id, d.im_id, d.obj_id,
+                        (d.bbox[0] + d.bbox[2], d.bbox[1], d.bbox[2], d.bbox[3]), 0.5)
+              for d in found]  # fmt: skip
+    save_detections(tmp_path / "d.json", truths + decoys)
+    curve = precision_recall(toy_root, "test", tmp_path / "d.json")
+    assert curve.instances == len(found) > 0
+    assert curve.at(0.4)["precision"] == 0.5 and curve.at(0.4)["recall"] == 1.0
+    assert curve.at(0.6)["precision"] == 1.0 and curve.at(0.6)["recall"] == 1.0
+    assert curve.best_f1()["threshold"] == 0.9 and curve.average_precision() == 1.0
+    # the decoys ranked first: every true box behind a false one
+    save_detections(tmp_path / "d.json", [Detection(d.scene_id, d.im_id, d.obj_id, d.bbox,
+                                                    1.0 - d.score) for d in truths + decoys])
+    worse = precision_recall(toy_root, "test", tmp_path / "d.json")
+    assert worse.average_precision() == pytest.approx(0.5)
+    assert worse.best_f1()["threshold"] == pytest.approx(0.1)
+
+
 def test_targeted_keeps_the_best_boxes_of_each_target_object():
     from ncf.eval.detections import targeted
 
