@@ -212,6 +212,9 @@ class InferenceConfig:
     zoom_refine: int = 1
     """Zoom mode: look again this many times through a zoom onto the estimated pose (its centre
     and distance), which a box gives only roughly (0: the box's zoom only)."""
+    box_candidates: int = bounded(1, at_least(1))
+    """Zoom mode: look through this many of the detector's best boxes per instance sought and
+    keep the poses with the most inliers (1: the best boxes only, one pose each)."""
     detection_threshold: float | None = bounded(None, Bounds(high=1.0))
     """Detector runs: heatmap peaks below this score are no detections (None: the run's)."""
     near_probability: float = bounded(0.5, OPEN_UNIT)

@@ -193,7 +193,8 @@ class ZoomBaselineEstimator(BaselineEstimator):
         def look(zoom: Zoom, timings: dict) -> PoseEstimate:
             return self.look(rgb, K, zoom, obj_id, timings, request.keep)
 
-        return through_zooms(self.planner, K, obj_id, request, self.config.zoom_refine, look)
+        return through_zooms(self.planner, K, obj_id, request, self.config.zoom_refine, look,
+                             self.config.box_candidates)
 
     def look(self, rgb: np.ndarray, K: np.ndarray, zoom: Zoom, obj_id: int,
              timings: dict[str, float], keep: bool) -> PoseEstimate:  # fmt: skip

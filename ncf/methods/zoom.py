@@ -81,12 +81,16 @@ class ZoomPlanner:
 
 def through_zooms(planner: ZoomPlanner, K: np.ndarray, obj_id: int, request: EstimateRequest,
                   refine: int, look: Callable[[Zoom, dict], PoseEstimate],
-                  ) -> list[PoseEstimate]:  # fmt: skip
-    """One estimate per box of the request (best score first, at most ``max_instances``):
-    ``look(zoom, timings)`` through the box's zoom, then ``refine`` times through a zoom onto
-    the pose found (kept when it has a pose). No box: one estimate without a pose."""
+                  candidates: int = 1) -> list[PoseEstimate]:  # fmt: skip
+    """At most ``max_instances`` estimates, from the request's best ``max_instances`` ×
+    ``candidates`` boxes (best score first): ``look(zoom, timings)`` through each box's zoom,
+    then ``refine`` times through a zoom onto the pose found (kept when it has a pose). With
+    one candidate per instance, one estimate per box in the boxes' order; with more, the
+    estimates with the most inliers, one per instance (an estimate whose origin lies within the
+    object's bounding radius of a kept one's sees the same instance). No box: one estimate
+    without a pose."""
     out = []
-    for box in request.boxes[: request.max_instances]:
+    for box in request.boxes[: request.max_instances * candidates]:
         began = time.perf_counter()
         timings = {"features": 0.0, "field": 0.0, "ransac": 0.0}
         estimate = look(planner.zoom(K, box), timings)
@@ -98,4 +102,23 @@ def through_zooms(planner: ZoomPlanner, K: np.ndarray, obj_id: int, request: Est
             estimate = again if again.has_pose else estimate
         timings["total"] = time.perf_counter() - began
         out += with_timings([estimate], timings)
+    if candidates > 1:
+        out = distinct_best(out, request.max_instances, planner.spheres[obj_id][1])
     return out or [no_pose("no detection of the object")]
+
+
+def distinct_best(estimates: list[PoseEstimate], count: int, radius_mm: float
+                  ) -> list[PoseEstimate]:  # fmt: skip
+    """The ``count`` estimates of most inliers (ties: the earlier box), skipping those whose
+    origin lies within ``radius_mm`` of a kept pose's (the same instance seen twice)."""
+    kept: list[PoseEstimate] = []
+    for estimate in sorted(estimates, key=lambda e: -e.score):
+        if len(kept) == count:
+            break
+        if estimate.has_pose and any(
+            k.has_pose and np.linalg.norm(estimate.cam_t_obj - k.cam_t_obj) < radius_mm
+            for k in kept
+        ):
+            continue
+        kept.append(estimate)
+    return kept

@@ -203,6 +203,41 @@ def test_a_planted_zoom_field_gives_the_exact_pose(zoom_run, toy_root):
     np.testing.assert_allclose(near.cam_t_obj, gt.cam_t_obj, atol=1e-3)
 
 
+def test_box_candidates_pick_the_box_whose_pose_has_the_most_inliers(zoom_run, toy_root):
+    """A decoy box off the object, scored above the true one: the best box alone finds no pose
+    there; two candidates per instance find the exact pose through the second box."""
+    estimator = load_estimator(zoom_run)
+    scene, im_id, gt, _, field, box = planted_field(toy_root)
+    x, y, w, h = box.bbox
+    decoy = Detection(box.scene_id, box.im_id, box.obj_id, (x + 3 * w, y, w, h), score=0.9)
+    truth = dataclasses.replace(box, score=0.5)
+    rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
+    results = {}
+    for candidates in (1, 2):
+        estimator = load_estimator(zoom_run, config=InferenceConfig(box_candidates=candidates))
+        estimator.field = field
+        results[candidates] = estimator.estimate(rgb, K, gt.obj_id, boxes=[decoy, truth])
+    (first,), (best,) = results[1], results[2]
+    assert not np.allclose(first.cam_t_obj, gt.cam_t_obj, atol=1.0)
+    np.testing.assert_allclose(best.cam_R_obj, gt.cam_R_obj, atol=1e-5)
+    np.testing.assert_allclose(best.cam_t_obj, gt.cam_t_obj, atol=1e-3)
+
+
+def test_distinct_best_keeps_one_pose_per_instance():
+    from ncf.inference.estimate import PoseEstimate
+    from ncf.methods.zoom import distinct_best
+
+    def pose(x: float, inliers: int) -> PoseEstimate:
+        return PoseEstimate(np.eye(3), np.array([x, 0.0, 900.0]), float(inliers), inliers,
+                            inliers, 0)  # fmt: skip
+
+    found = [pose(0, 40), pose(10, 90), pose(300, 60), pose(600, 20)]
+    kept = distinct_best(found, 2, radius_mm=50.0)
+    # the 90-inlier pose first; the 40-inlier one 10 mm from it is the same instance
+    assert [e.num_inliers for e in kept] == [90, 60]
+    assert [e.num_inliers for e in distinct_best(found, 3, 50.0)] == [90, 60, 20]
+
+
 def test_the_ray_band_keeps_the_middle_of_a_thick_run(zoom_run, toy_root):
     """A planted field that calls every point within 12 mm of the surface "surface" (ŝ = 0): a
     run of points along each ray around the visible surface. With ``ray_band`` 1 only those
