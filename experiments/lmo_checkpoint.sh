@@ -5,9 +5,12 @@
 # once lmo_real.sh has a detector checkpoint, through it (the image alone). Each run folder is
 # copied first (outputs/lmo_real/snapshots/RUN-STEP), so the estimate reads one checkpoint even
 # if the training rewrites its weights meanwhile. One core, ~3 min per estimate set for NCF.
-#   LMO=path/to/lmo experiments/lmo_checkpoint.sh [METHOD]        (default ncf)
-# → outputs/lmo_real/snapshots/eval/<method>{gtboxes,det<D>-}<step>_{lmo-test,lmosynth-test-synth}
-#   and the detector's box recall: .../eval/detector<D>_{lmo-test,lmosynth-test-synth}
+#   LMO=path/to/lmo [DETECTOR=RUN] experiments/lmo_checkpoint.sh [METHOD]        (default ncf)
+# METHOD and DETECTOR name run folders in outputs/lmo_real (DETECTOR default detector, e.g.
+# ship_detector).
+# → outputs/lmo_real/snapshots/eval/<method>{gtboxes,<detector><D>-}<step>_{lmo-test,lmosynth-test-synth}
+#   and the detector's box recall: .../eval/<detector><D>_{lmo-test,lmosynth-test-synth}
+#   (run names without - and _; the default detector's boxes are det<D>-).
 set -euo pipefail
 source "$(dirname "$0")/lmo_common.sh"
 method=${1:-ncf}
@@ -48,11 +51,14 @@ detect() {
     detect_and_evaluate "$detector_run" "$out/snapshots/$1.json" "$2" "$3" "$4" \
         "$out/snapshots/eval/$1"
 }
-if [ -f "$out/detector/weights.safetensors" ]; then
-    taken=$(snapshot detector)
+detector=${DETECTOR:-detector}
+if [ -f "$out/$detector/weights.safetensors" ]; then
+    taken=$(snapshot "$detector")
     read -r detector_step detector_run <<< "$taken"
-    detect "detector$detector_step"_lmo-test "$lmo" test "$lmo/test_targets_bop19.json"
-    detect "detector$detector_step"_lmosynth-test-synth "$data" test_synth \
+    tag=${detector//[-_]/}
+    detect "$tag$detector_step"_lmo-test "$lmo" test "$lmo/test_targets_bop19.json"
+    detect "$tag$detector_step"_lmosynth-test-synth "$data" test_synth \
         "$data/test_synth_targets_bop19.json"
-    score "det$detector_step-$step" --run "$detector_run"
+    [ "$tag" = detector ] && tag=det
+    score "$tag$detector_step-$step" --run "$detector_run"
 fi

@@ -1,4 +1,4 @@
-# Sourced by lmo_real.sh, lmo_long.sh and lmo_checkpoint.sh: the LM-O objects, the render
+# Sourced by lmo_real.sh, lmo_ship.sh, lmo_checkpoint.sh and the lever scripts: the LM-O objects, the render
 # distribution of their splits, the training recipe and the scoring, defined once so that the
 # scripts mean the same splits and the same runs.
 lmo=${LMO:-../shared/data/lmo}
@@ -9,13 +9,17 @@ ids=1,5,6,8,9,10,11,12
 # --composition tabletop: the ranges are the 5-95 % quantiles that
 # experiments/scene_statistics.py measures on LM-O's test annotations; denser clutter than the
 # default, so that the visible fractions match too: docs/training.md, "The tabletop composition").
+# The tabletop renders live in tabletop_v2: rendered again with the code since 3113c4f (occluders
+# drawn among all the distractors), so that a snapshot's data can be rendered again on another
+# machine. The lever runs of 2026-12-25 trained on the first render, $out/tabletop; DATA=folder
+# points the scripts at another render of the same settings.
 case ${SCENES:-scatter} in
     scatter)
         data=$out/data
         scene_options=(--depth-range 346,1500 --azimuth-range 0,6.283185307179586
                        --elevation-range 0,1.5707963267948966) ;;
     tabletop)
-        data=$out/tabletop
+        data=$out/tabletop_v2
         scene_options=(--composition tabletop --tabletop-distance-mm 730,1110
                        --tabletop-elevation-deg 14,72 --tabletop-roll-deg 48
                        --tabletop-cluster-radius-mm 290,560 --tabletop-targets 6,8
@@ -25,6 +29,7 @@ case ${SCENES:-scatter} in
         echo "error: SCENES=${SCENES}: scatter or tabletop" >&2
         exit 2 ;;
 esac
+data=${DATA:-$data}
 [ -d "$lmo/models" ] && [ -d "$lmo/test" ] || {
     echo "error: $lmo/models or $lmo/test not found (set LMO=)" >&2
     exit 2

@@ -8,12 +8,15 @@
 # runs/unfinished/ (kept where the one there is less than two hours of training behind; commit
 # it with its README line).
 # Learning-curve points on the real images: experiments/lmo_checkpoint.sh ncf_long.
+# Retired at step 24,826 for the photographs recipe (experiments/lmo_ship.sh); its snapshot is in
+# the history: git show dd1a5a3:runs/unfinished/lmo_ncf.safetensors > \
+#   runs/unfinished/lmo_ncf_scatter.safetensors
 #   LMO=path/to/lmo [SNAPSHOT=1] experiments/lmo_long.sh [MINUTES]
 set -euo pipefail
 source "$(dirname "$0")/lmo_common.sh"
 deadline=$(($(date +%s) + ${1:-150} * 60))
 run=$out/ncf_long
-snapshot=runs/unfinished/lmo_ncf.safetensors
+snapshot=runs/unfinished/lmo_ncf_scatter.safetensors
 # minutes_left: what is left of the script's MINUTES, for --time-limit.
 minutes_left() { awk -v s=$((deadline - $(date +%s))) 'BEGIN { printf "%.2f", (s > 6 ? s : 6) / 60 }'; }
 if [ -f "$run/state.safetensors" ]; then
