@@ -1,6 +1,9 @@
 """The weights in ncf/weights: runs that read, whose shared models are the ones they were trained
 on, within the package's size budget."""
 
+import re
+from pathlib import PurePosixPath
+
 from ncf.app.demo import WEIGHTS, find_runs
 from ncf.runs import vertices_digest
 
@@ -18,9 +21,24 @@ def test_every_shipped_run_reads_its_own_models_from_the_shared_folder():
             assert infos[obj_id].diameter > 0
 
 
-def test_the_shipped_weights_fit_the_budget():
-    total = sum(f.stat().st_size for f in WEIGHTS.rglob("*") if f.is_file())
-    assert total <= BUDGET_BYTES
+def package_data_globs() -> list[str]:
+    """pyproject.toml's package-data globs of ncf (relative to the ncf folder)."""
+    text = (WEIGHTS.parents[1] / "pyproject.toml").read_text()
+    line = re.search(r"^ncf = \[(.*)\]$", text, re.MULTILINE)
+    assert line, "no package-data line for ncf in pyproject.toml"
+    return re.findall(r'"([^"]+)"', line.group(1))
+
+
+def test_the_packaged_weights_fit_the_budget():
+    """What the package ships of ncf/weights (its package-data globs) stays within 20 MB; the
+    LM-O runs (ncf/weights/lmo, ~12 MB) are the repository's only."""
+    globs = package_data_globs()
+    packaged = [f for f in WEIGHTS.rglob("*") if f.is_file()
+                and any(PurePosixPath(f.relative_to(WEIGHTS.parent).as_posix()).match(g)
+                        for g in globs)]  # fmt: skip
+    assert not [f for f in packaged if "lmo" in f.relative_to(WEIGHTS).parts]
+    assert any(f.suffix == ".safetensors" for f in packaged)
+    assert sum(f.stat().st_size for f in packaged) <= BUDGET_BYTES
 
 
 def test_every_shipped_run_was_trained_with_the_recipe(tmp_path):

@@ -140,6 +140,9 @@ DepthRange = Annotated[str | None, typer.Option(
     metavar="NEAR,FAR")]  # fmt: skip
 ObjId = Annotated[int | None, typer.Option(help="The object (default: the run's first).")]
 Image = Annotated[Path | None, typer.Option(help="An RGB image instead of a dataset.")]
+Models = Annotated[Path | None, typer.Option(
+    help="BOP models folder for runs shipped without their meshes (the LM-O runs; default: "
+         "--dataset's models).")]  # fmt: skip
 Intrinsics = Annotated[str | None, typer.Option("--K", help="fx,fy,cx,cy of --image, pixels.",
                                                 metavar="FX,FY,CX,CY")]  # fmt: skip
 Box = Annotated[str | None, typer.Option(

@@ -77,19 +77,29 @@ class EstimateJob:
     config: InferenceConfig | None = None
     zoom: dict[str, float] | None = None
     """Test-time zoom settings in place of the runs' (:func:`load_estimator`)."""
+    models: Path | None = None
+    """A BOP models folder for runs shipped without their meshes (default: the dataset's)."""
+
+    @property
+    def models_folder(self) -> Path | None:
+        """Where runs shipped without their meshes take them from: ``models``, else the
+        dataset's ``models`` folder, else none."""
+        if self.models is not None:
+            return self.models
+        return self.dataset / "models" if self.dataset is not None else None
 
 
 def load_runs(
     runs: list[Path], device: str = "auto", config: InferenceConfig | None = None,
-    zoom: dict[str, float] | None = None,
+    zoom: dict[str, float] | None = None, models: Path | None = None,
 ) -> tuple[dict[int, PoseEstimator], TrainedDetector | None]:
     """(obj_id → the pose estimator of the run that knows it, the detector among the runs or
-    None); DataError when two runs know one object or two are detectors. ``zoom``: test-time
-    zoom settings in place of the runs' (:func:`ncf.methods.registry.load_estimator`)."""
+    None); DataError when two runs know one object or two are detectors. ``zoom`` and
+    ``models``: see :func:`ncf.methods.registry.load_estimator`."""
     estimators: dict[int, PoseEstimator] = {}
     detector = None
     for path in runs:
-        estimator = load_estimator(path, device=device, config=config, zoom=zoom)
+        estimator = load_estimator(path, device=device, config=config, zoom=zoom, models=models)
         if isinstance(estimator, TrainedDetector):
             if detector is not None:
                 raise DataError(path, None, "a second detector run")
@@ -160,7 +170,8 @@ def visualize(job: EstimateJob):
     :class:`ncf.viz.figures.Figures`."""
     from ncf.viz.figures import write_figures
 
-    estimator = load_estimator(job.runs[0], device=job.device, config=job.config)
+    estimator = load_estimator(job.runs[0], device=job.device, config=job.config,
+                               models=job.models_folder)
     obj_id = estimator.obj_ids[0] if job.obj_id is None else job.obj_id
     gt, near_far, boxes = None, job.depth_range, []
     if job.dataset is None:
@@ -217,7 +228,8 @@ def estimate(job: EstimateJob, progress: Progress = _quiet) -> list[str]:
     """``ncf estimate``: the poses of one object in ``job.image`` (→ the JSON ``job.out``, and
     ``job.overlay``) or a BOP19 results CSV ``job.out`` for every target of ``job.split``;
     returns the lines to print (warnings first)."""
-    estimators, detector = load_runs(list(job.runs), job.device, job.config, job.zoom)
+    estimators, detector = load_runs(list(job.runs), job.device, job.config, job.zoom,
+                                     job.models_folder)
     if not estimators:
         raise DataError("--run", None, "no pose estimation run given")
     if job.image is not None:
@@ -286,7 +298,8 @@ def detect(job: EstimateJob, progress: Progress = _quiet) -> tuple[int, int]:
     from ncf.bop.detections import save_detections
 
     run = job.runs[0]
-    detector = load_estimator(run, device=job.device, config=job.config)
+    detector = load_estimator(run, device=job.device, config=job.config,
+                              models=job.models_folder)
     if not isinstance(detector, TrainedDetector):
         raise DataError(run, None, "not a detector run (`ncf train --method detector`)")
     found: list[Detection] = []

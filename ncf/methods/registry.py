@@ -61,7 +61,7 @@ def resolve_device(name: str) -> torch.device:
 
 def load_estimator(
     path: str | Path, device: str = "auto", config: InferenceConfig | None = None,
-    zoom: dict[str, float] | None = None,
+    zoom: dict[str, float] | None = None, models: str | Path | None = None,
 ) -> PoseEstimator:
     """The pose estimator of any run folder (any method, either mode); nothing is unpickled.
 
@@ -69,8 +69,10 @@ def load_estimator(
         zoom: test-time zoom settings (ZoomConfig's ``test_time`` fields: depth_extent, cells,
             ray_band) in place of the run's, for this estimator only; a full-image run ignores
             them, and a run that is not NCF's the ray band. ValueError for one out of bounds.
+        models: a BOP models folder for a run shipped without its meshes (e.g. the dataset's
+            ``models``; :meth:`Run.with_models_from`); unused by a run that has its own.
     """
-    run = Run.read(path)
+    run = Run.read(path).with_models_from(models)
     if zoom and run.model.zoom is not None:
         run = run.with_test_time(**{name: value for name, value in zoom.items()
                                     if name != "ray_band" or run.method == "ncf"})  # fmt: skip

@@ -140,6 +140,33 @@ class Run:
             return SHIPPED_MODELS
         return named
 
+    def with_models_from(self, folder: str | Path | None) -> Run:
+        """The run, its models taken from ``folder`` (a BOP models folder, e.g. a dataset's
+        ``models``) where its own models folder is absent: a run shipped without the meshes
+        it was trained on (the shipped LM-O runs), whose meshes are the user's dataset's. The
+        folder must hold every model of the run with the same vertices (digests); DataError
+        otherwise. A run with its own models, or without ``folder``, is returned as it is
+        (asking it for a model then says where to find them)."""
+        if folder is None or self._has_models():
+            return self
+        folder = Path(folder)
+        if not self._models_in(folder):
+            raise DataError(self.path / CONFIG, "models", f"{folder} does not hold this run's "
+                            f"models (obj_ids {', '.join(map(str, self.obj_ids))} with the "
+                            "vertices it was trained on): give the models of its training "
+                            "data")  # fmt: skip
+        return replace(self, models=str(folder.resolve()))
+
+    def _has_models(self) -> bool:
+        return (self.models_folder / "models_info.json").is_file()
+
+    def _require_models(self) -> None:
+        """DataError naming what to give when the run's models folder is absent."""
+        if not self._has_models():
+            raise DataError(self.path / CONFIG, "models", f"{self.models_folder} not found: "
+                            "this run was shipped without the meshes it was trained on; give "
+                            "--dataset (its models folder) or --models FOLDER")  # fmt: skip
+
     def _models_in(self, folder: Path) -> bool:
         """Whether ``folder`` holds every model of the run, by their vertices digests."""
         if not (folder / "models_info.json").is_file():
@@ -152,6 +179,7 @@ class Run:
 
     def models_info(self) -> dict[int, ModelInfo]:
         """The run's objects' models_info (diameter, bounding box, symmetries)."""
+        self._require_models()
         infos = load_models_info(self.models_folder / "models_info.json")
         missing = sorted(set(self.objects) - set(infos))
         if missing:
@@ -166,6 +194,7 @@ class Run:
         """The training model of ``obj_id`` (a copy in the run's models folder)."""
         if obj_id not in self.objects:
             raise DataError(self.path / CONFIG, "objects", f"no obj_id {obj_id} in this run")
+        self._require_models()
         return read_ply(self.model_path(obj_id))
 
     def weights(self) -> dict[str, torch.Tensor]:

@@ -223,6 +223,38 @@ def test_box_candidates_pick_the_box_whose_pose_has_the_most_inliers(zoom_run, t
     np.testing.assert_allclose(best.cam_t_obj, gt.cam_t_obj, atol=1e-3)
 
 
+def test_a_run_shipped_without_its_meshes_takes_its_datasets(zoom_run, toy_root, tmp_path):
+    """The shipped LM-O runs carry no meshes: the dataset's models stand in, checked by their
+    vertices; none, or other meshes, give a clear error."""
+    from typer.testing import CliRunner
+
+    from ncf.app.cli import app
+    from ncf.bop.results import read_results
+    from ncf.runs.folder import SHIPPED_MODELS
+
+    shipped = tmp_path / "shipped"
+    shutil.copytree(zoom_run, shipped, ignore=shutil.ignore_patterns("objects", "state.*"))
+    with pytest.raises(DataError, match="shipped without the meshes"):
+        load_estimator(shipped)
+    with pytest.raises(DataError, match="does not hold this run's models"):
+        load_estimator(shipped, models=SHIPPED_MODELS)  # the built-in objects: other meshes
+    scene = BopDataset(toy_root).scene("test", 1)
+    im_id = scene.im_ids[0]
+    rgb, K = scene.load_rgb(im_id), scene.camera[im_id].K
+    boxes, _ = GtDetections(BopDataset(toy_root), "test").detect(1, im_id, rgb, K)
+    mine = [b for b in boxes if b.obj_id == 1]
+    (own,) = load_estimator(zoom_run).estimate(rgb, K, 1, boxes=mine[:1])
+    (theirs,) = load_estimator(shipped, models=toy_root / "models").estimate(rgb, K, 1,
+                                                                            boxes=mine[:1])
+    np.testing.assert_array_equal(own.cam_t_obj, theirs.cam_t_obj)
+    csv = tmp_path / "ncf_toy-test.csv"
+    result = CliRunner().invoke(app, ["estimate", "--run", str(shipped), "--dataset",
+                                      str(toy_root), "--detections", "gt", "--out", str(csv),
+                                      "--levels", "1"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert {e.obj_id for e in read_results(csv)} <= {1, 2}
+
+
 def test_distinct_best_keeps_one_pose_per_instance():
     from ncf.inference.estimate import PoseEstimate
     from ncf.methods.zoom import distinct_best

@@ -40,6 +40,7 @@ def estimate_command(
     out: Annotated[Path | None, typer.Option(help="Results CSV (BOP19) to write.")] = None,
     image: arg.Image = None,
     K: arg.Intrinsics = None,
+    models: arg.Models = None,
     obj_id: arg.ObjId = None,
     box: arg.Box = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="JSON of --image.")] = None,
@@ -57,7 +58,7 @@ def estimate_command(
     job = EstimateJob(tuple(run), dataset=dataset, split=split, targets=targets, image=image,
                       obj_id=obj_id, depth_range=arg.depth_range(depth_range),
                       detections=detections, correspondences=save_correspondences,
-                      overlay=overlay, strict=strict, device=device,
+                      overlay=overlay, strict=strict, device=device, models=models,
                       config=build(InferenceConfig, options),
                       zoom=given_fields(ZoomConfig, options, "zoom__"))  # fmt: skip
     if image is not None:
@@ -83,6 +84,7 @@ def detect_command(
     dataset: arg.DatasetOption = None,
     split: arg.Split = "test",
     image: arg.Image = None,
+    models: arg.Models = None,
     threshold: arg.Threshold = None,
     device: Annotated[Device, typer.Option(help="auto, cpu or cuda.")] = "auto",
 ) -> None:  # fmt: skip
@@ -94,6 +96,7 @@ def detect_command(
     if threshold is not None:
         check_number(threshold, "--threshold", bounds_of(InferenceConfig, "detection_threshold"))
     job = EstimateJob((run,), out, dataset=dataset, split=split, image=image, device=device,
+                      models=models,
                       config=InferenceConfig(detection_threshold=threshold))  # fmt: skip
     with Progress("detect", "image") as bar:
         count, images = detect(job, bar.update)
@@ -112,6 +115,7 @@ def visualize_command(
     obj_id: arg.ObjId = None,
     image: arg.Image = None,
     K: arg.Intrinsics = None,
+    models: arg.Models = None,
     depth_range: arg.DepthRange = None,
 ) -> None:  # fmt: skip
     """Pictures of one estimate: pose overlay, coloured correspondences, reconstructed mesh."""
@@ -119,7 +123,7 @@ def visualize_command(
 
     job = EstimateJob((run,), out, dataset=dataset, split=split, scene_id=scene_id, im_id=im_id,
                       obj_id=obj_id, image=image, depth_range=arg.depth_range(depth_range),
-                      )  # fmt: skip
+                      models=models)  # fmt: skip
     if dataset is not None:
         if scene_id is None or im_id is None:
             raise arg.fail("--dataset needs --scene-id and --im-id")
