@@ -43,7 +43,7 @@ MethodName = Literal["ncf", "bl-full", "bl-visib", "detector"]
 visible part), or the 2D detector that zoom-mode methods look through (detector presets)."""
 PresetName = Literal["paper", "small", "tiny", "zoom", "zoom-large", "zoom-lite0", "zoom-96",
                      "zoom-96-large", "zoom-tiny", "detector", "detector-lite0",
-                     "detector-tiny"]  # fmt: skip
+                     "detector-lite0-320", "detector-tiny"]  # fmt: skip
 """The names of :data:`ncf.config.model.PRESETS` (a test keeps the two equal)."""
 Precision = Literal["auto", "fp32", "bf16"]
 """fp32, bf16 autocast, or auto: bf16 where the device computes it natively (CUDA with bf16,

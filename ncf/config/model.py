@@ -178,6 +178,10 @@ PRESETS: dict[str, ModelConfig] = {
     "zoom-96-large": dataclasses.replace(_ZOOM_LARGE, zoom=ZoomConfig(size=96)),
     "detector": ModelConfig(encoder=_ZOOM_ENCODER, detector=DetectorConfig()),
     "detector-lite0": ModelConfig(encoder=_LITE0_ENCODER, detector=DetectorConfig()),
+    # LM-O's objects are a median 68 x 75 px in its 640 x 480 photographs: 20 x 23 px at 192 x
+    # 144, 34 x 38 px here (2.8x the pixels)
+    "detector-lite0-320": ModelConfig(encoder=_LITE0_ENCODER,
+                                      detector=DetectorConfig(width=320, height=240)),
     "detector-tiny": ModelConfig(
         encoder=EncoderConfig(stem_channels=16, channels=32, stacks=1, depth=1, norm_groups=8),
         detector=DetectorConfig(width=96, height=72),
