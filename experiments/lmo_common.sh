@@ -30,6 +30,9 @@ case ${SCENES:-scatter} in
         exit 2 ;;
 esac
 data=${DATA:-$data}
+# BACKGROUNDS=folder: the renders' photographs and textures come from there (ncf synth
+# --backgrounds; e.g. ~/.cache/ncf/photos after `ncf photos`) instead of scikit-image's few.
+if [ -n "${BACKGROUNDS:-}" ]; then scene_options+=(--backgrounds "$BACKGROUNDS"); fi
 [ -d "$lmo/models" ] && [ -d "$lmo/test" ] || {
     echo "error: $lmo/models or $lmo/test not found (set LMO=)" >&2
     exit 2

@@ -11,7 +11,10 @@
 set -euo pipefail
 SCENES=${SCENES:-tabletop}
 source "$(dirname "$0")/lmo_common.sh"
-[ $# -ge 2 ] || { echo "usage: experiments/lmo_gap.sh DETECTOR POSE_RUN [POSE_RUN...]" >&2; exit 2; }
+if [ $# -lt 2 ]; then
+    echo "usage: experiments/lmo_gap.sh DETECTOR POSE_RUN [POSE_RUN...]" >&2
+    exit 2
+fi
 detector=$1
 shift
 gap=$out/gap
@@ -41,7 +44,8 @@ for run in "$@"; do
             --run "$out/$run" "${boxes[@]}"
         estimate_and_evaluate "$gap/eval" "$data" test_synth \
             "$gap/$name$tag"_lmosynth-test-synth.csv --run "$out/$run" "${boxes[@]}"
-        rows+=(--row "$label" "$gap/eval/$name$tag"_lmo-test "$gap/eval/$name$tag"_lmosynth-test-synth)
+        rows+=(--row "$label" "$gap/eval/$name$tag"_lmo-test \
+               "$gap/eval/$name$tag"_lmosynth-test-synth)
         if [ -s "$depth_targets" ]; then
             .venv/bin/ncf evaluate --dataset "$lmo" --results "$gap/$name$tag"_lmo-test.csv \
                 --targets "$depth_targets" --errors vsd,mssd,mspd \
