@@ -60,7 +60,8 @@ def ratio(row: dict, mean: dict[str, Decimal]) -> Decimal:
     """NCF ÷ BL-full, the ratio of the means: the recorded one, checked, or computed."""
     computed = mean["NCF"] / mean["BL-full"]
     recorded = row.get("mean NCF ÷ BL-full")
-    if recorded is not None and abs(_dec(recorded) - computed) > Decimal("0.005"):
+    # the recorded ratio is the unrounded means', to 2 decimals: within 0.01 of the rounded ones'
+    if recorded is not None and abs(_dec(recorded) - computed) > Decimal("0.01"):
         raise ValueError(f"{row['object']}: ratio {recorded} is not its means' ({computed:.3f})")
     return computed if recorded is None else _dec(recorded)
 
@@ -77,21 +78,32 @@ def draw_ratios(row: dict) -> list[Decimal]:
     return [_dec(r) for r in recorded]
 
 
+GT_BOX_RATIO = ("NCF, GT boxes", "BL-full, GT boxes")
+"""The ratio at equal (perfect) detection, where the records hold both."""
+
+
 def summary_table(records: dict) -> str:
     """Per object: each method's mean AR over the draws (the best of the three methods from the
-    image alone in bold), NCF through GT boxes, and NCF ÷ BL-full (the ratio of the means; in
-    bold at or above the bar)."""
+    image alone in bold), the methods through GT boxes, NCF ÷ BL-full (the ratio of the means;
+    in bold at or above the bar) and, where the records have BL-full through GT boxes, the same
+    ratio at equal detection."""
     seeds = " / ".join(str(s) for s in records["seeds"])
-    lines = [f"| object (mean AR, seeds {seeds}) | NCF | BL-full | BL-visib | NCF, GT boxes "
-             "| NCF ÷ BL-full |", "|---|---|---|---|---|---|"]  # fmt: skip
+    methods = records["methods"]
+    equal = all(m in methods for m in GT_BOX_RATIO)
+    head = ["NCF ÷ BL-full", *(["NCF ÷ BL-full, GT boxes"] if equal else [])]
+    lines = [f"| object (mean AR, seeds {seeds}) | " + " | ".join([*methods, *head]) + " |",
+             "|" + "---|" * (len(methods) + len(head) + 1)]  # fmt: skip
     for row in records["rows"]:
-        mean = means(row, records["methods"])
+        mean = means(row, methods)
         shown = {m: _round(v, "0.001") for m, v in mean.items()}
         best = max(("NCF", "BL-full", "BL-visib"), key=lambda m: shown[m])
-        cells = [f"**{shown[m]}**" if m == best else shown[m]
-                 for m in ("NCF", "BL-full", "BL-visib", "NCF, GT boxes")]  # fmt: skip
-        text = f"{_round(ratio(row, mean), '0.01')}×"
-        cells.append(f"**{text}**" if ratio(row, mean) >= BAR else text)
+        cells = [f"**{shown[m]}**" if m == best else shown[m] for m in methods]
+        ratios = [ratio(row, mean)]
+        if equal:
+            ratios.append(mean[GT_BOX_RATIO[0]] / mean[GT_BOX_RATIO[1]])
+        for value in ratios:
+            text = f"{_round(value, '0.01')}×"
+            cells.append(f"**{text}**" if value >= BAR else text)
         lines.append(f"| {row['object']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
