@@ -23,6 +23,7 @@ given, chosen on renders (the real images are only checked with it).
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -80,15 +81,28 @@ class DetectionScores:
     rows: list[dict]
 
 
-def evaluate_detections(dataset_root: str | Path, split: str, detections_path: str | Path,
-                        targets_path: str | Path | None = None) -> DetectionScores:  # fmt: skip
+@dataclass
+class TargetImage:
+    """One image with targets, as both evaluations read it: its GT instances (annotations and
+    scene_gt_info entries, by index), the valid ones (the ``quota[obj_id]`` most visible of
+    each target object, most visible first), and its detections, best first."""
+
+    quota: dict[int, int]
+    gts: list
+    infos: list
+    valid: list[int]
+    detections: list[Detection]
+
+
+def target_images(dataset_root: str | Path, split: str, detections_path: str | Path,
+                  targets_path: str | Path | None = None) -> Iterator[TargetImage]:  # fmt: skip
+    """Every image of the split's BOP'19 targets with its annotations and detections."""
     dataset = BopDataset(dataset_root)
     path = Path(targets_path) if targets_path else dataset.targets_path(split)
     if not path.is_file():
         raise DataError(path, None, "targets file not found (pass --targets)")
     targets = [t for t in load_targets(path) if t.obj_id is not None]
     images = by_image(load_detections(detections_path, obj_ids=set(dataset.models_info())))
-    counts: dict[int, dict[str, list]] = defaultdict(lambda: {"obj": [], "visib": [], "err": []})
     wanted: dict[tuple[int, int], dict[int, int]] = defaultdict(dict)
     for t in targets:
         wanted[(t.scene_id, t.im_id)][t.obj_id] = t.inst_count or 1
@@ -103,7 +117,15 @@ def evaluate_detections(dataset_root: str | Path, split: str, detections_path: s
             if left.get(gts[i].obj_id, 0) > 0:
                 left[gts[i].obj_id] -= 1
                 valid.append(i)
-        found = targeted(images.get((scene_id, im_id), []), quota)
+        yield TargetImage(quota, gts, infos, valid, images.get((scene_id, im_id), []))
+
+
+def evaluate_detections(dataset_root: str | Path, split: str, detections_path: str | Path,
+                        targets_path: str | Path | None = None) -> DetectionScores:  # fmt: skip
+    counts: dict[int, dict[str, list]] = defaultdict(lambda: {"obj": [], "visib": [], "err": []})
+    for image in target_images(dataset_root, split, detections_path, targets_path):
+        gts, infos, valid = image.gts, image.infos, image.valid
+        found = targeted(image.detections, image.quota)
         for kind in ("obj", "visib"):
             boxes = [(gts[i].obj_id, getattr(infos[i], f"bbox_{kind}")) for i in valid]
             matched = greedy_match(found, boxes)
@@ -171,29 +193,13 @@ def precision_recall(dataset_root: str | Path, split: str, detections_path: str 
                      targets_path: str | Path | None = None) -> PrecisionRecall:  # fmt: skip
     """Every detection of a target object in a target image marked against the annotations (the
     module docstring says how)."""
-    dataset = BopDataset(dataset_root)
-    path = Path(targets_path) if targets_path else dataset.targets_path(split)
-    if not path.is_file():
-        raise DataError(path, None, "targets file not found (pass --targets)")
-    targets = [t for t in load_targets(path) if t.obj_id is not None]
-    images = by_image(load_detections(detections_path, obj_ids=set(dataset.models_info())))
-    wanted: dict[tuple[int, int], dict[int, int]] = defaultdict(dict)
-    for t in targets:
-        wanted[(t.scene_id, t.im_id)][t.obj_id] = t.inst_count or 1
-    scores, outcome, instances, scene = [], [], 0, None
-    for (scene_id, im_id), quota in sorted(wanted.items()):
-        if scene is None or scene.scene_id != scene_id:
-            scene = dataset.scene(split, scene_id)
-        gts, infos = (scene.gt or {}).get(im_id, []), (scene.gt_info or {}).get(im_id, [])
-        order = sorted(range(len(gts)), key=lambda i: -infos[i].visib_fract)
-        left, valid = dict(quota), set()
-        for i in order:
-            if left.get(gts[i].obj_id, 0) > 0:
-                left[gts[i].obj_id] -= 1
-                valid.add(i)
+    scores, outcome, instances = [], [], 0
+    for image in target_images(dataset_root, split, detections_path, targets_path):
+        gts, infos, valid = image.gts, image.infos, set(image.valid)
         instances += len(valid)
-        annotated = [i for i in order if gts[i].obj_id in quota]
-        found = [d for d in images.get((scene_id, im_id), []) if d.obj_id in quota]
+        by_visibility = sorted(range(len(gts)), key=lambda i: -infos[i].visib_fract)
+        annotated = [i for i in by_visibility if gts[i].obj_id in image.quota]
+        found = [d for d in image.detections if d.obj_id in image.quota]
         matched = greedy_match(found, [(gts[i].obj_id, infos[i].bbox_obj) for i in annotated])
         marks = {id(det): 1 if annotated[g] in valid else -1 for g, det in matched.items()}
         for det in found:
