@@ -13,9 +13,9 @@
 # runs/unfinished/lmo_METHOD.safetensors (rendering the data first where it is missing), else it
 # renders the data and starts. It stops MINUTES after the script started (default 150) with a
 # checkpoint; SNAPSHOT=1 then writes its snapshot (kept where the one there is less than
-# EVERY_HOURS of training behind, default 6: a snapshot of these networks is ~25 MB, and the
-# history of one shipped model stays near 60 MB; commit it with its README line).
-# Learning-curve points on the real images: SCENES=tabletop experiments/lmo_checkpoint.sh ship_ncf.
+# EVERY_HOURS of training behind, default 6: a snapshot of these networks is ~25 MB, three of
+# them behind the NCF's ~17 hours, ~75 MB of history; commit it with its README line).
+# Learning-curve points on the real images: experiments/lmo_gap.sh ship_detector ship_ncf.
 #   LMO=path/to/lmo [SNAPSHOT=1] [EVERY_HOURS=6] experiments/lmo_ship.sh METHOD [MINUTES]
 set -euo pipefail
 SCENES=tabletop
