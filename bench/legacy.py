@@ -8,7 +8,10 @@ Only what changed the step's speed and not its function is restored here:
 - the hourglass upsamples with PyTorch's bicubic kernel and pools with its average-pooling
   kernel (now: two matmuls each, :func:`ncf.models.hourglass.upsample_bicubic` and
   :func:`ncf.models.hourglass.avg_pool_half`);
-- Adam runs its multi-tensor ("foreach") implementation (now: the fused one).
+- Adam runs its multi-tensor ("foreach") implementation (now: the fused one);
+- the ImageNet backbone (presets ``*-lite0``) runs under the step's autocast, in bfloat16 on
+  channels-first maps (now, on a CPU: float32 on channels-last maps,
+  :func:`ncf.models.pyramid.backbone_stages`).
 """
 
 from __future__ import annotations
@@ -20,10 +23,12 @@ import torch.nn.functional as F
 
 import ncf.models.field as field_module
 import ncf.models.hourglass as hourglass_module
+import ncf.models.pyramid as pyramid_module
 
 _FORWARD = field_module.CorrespondenceField.forward
 _UPSAMPLE = hourglass_module.upsample_bicubic
 _POOL = hourglass_module.avg_pool_half
+_STAGES = pyramid_module.backbone_stages
 
 
 def _field_forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -49,6 +54,11 @@ def _pool(x: torch.Tensor) -> torch.Tensor:
     return F.avg_pool2d(x, 2, stride=2)
 
 
+def _stages(backbone, image: torch.Tensor) -> list[torch.Tensor]:
+    stages = backbone.features(image)
+    return [stages[i] for i in pyramid_module.STAGES]
+
+
 @contextlib.contextmanager
 def legacy_step(active: bool = True):
     """Inside, the network's forward (and so its backward) runs as it did at 5c6e7e1."""
@@ -58,12 +68,14 @@ def legacy_step(active: bool = True):
     field_module.CorrespondenceField.forward = _field_forward
     hourglass_module.upsample_bicubic = _upsample
     hourglass_module.avg_pool_half = _pool
+    pyramid_module.backbone_stages = _stages
     try:
         yield
     finally:
         field_module.CorrespondenceField.forward = _FORWARD
         hourglass_module.upsample_bicubic = _UPSAMPLE
         hourglass_module.avg_pool_half = _POOL
+        pyramid_module.backbone_stages = _STAGES
 
 
 def legacy_optimizer(model: torch.nn.Module, lr: float) -> torch.optim.Optimizer:

@@ -97,8 +97,8 @@ def main() -> None:
     parser.add_argument("--data", required=True, help="a BOP dataset with the split")
     parser.add_argument("--split", default="train_synth")
     parser.add_argument("--obj-ids", default="1")
-    pose_methods = [name for name in METHOD_NAMES if name != "detector"]
-    parser.add_argument("--methods", nargs="+", choices=pose_methods, default=["ncf"])
+    parser.add_argument("--methods", nargs="+", choices=METHOD_NAMES, default=["ncf"],
+                        help="a detector's views are its training images")
     parser.add_argument("--presets", nargs="+", default=["tiny", "small", "zoom", "zoom-large"])
     parser.add_argument("--batch", nargs="+", type=int, default=[4, 16])
     parser.add_argument("--steps", type=int, default=5, help="timed steps per configuration")

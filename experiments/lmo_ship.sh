@@ -3,7 +3,8 @@
 # LM-O objects per method, on the photographs recipe of the real-photograph work — the tabletop
 # renders (SCENES=tabletop, 6,000 images), ImageNet features (preset zoom-lite0 for the pose
 # methods, detector-lite0 for the detector; `ncf pretrained` first), mild augmentation, batch 16,
-# Adam 1e-3 with a cosine schedule — at a shipped model's budget:
+# Adam 1e-3 with a cosine schedule; NCF with the near-surface head of the demo's recipe
+# (λ_n 0.1: docs/training.md, "The head is the recipe now") — at a shipped model's budget:
 #   ncf, bl-full, bl-visib  150,000 steps: 2.4M views, 300k per object;
 #   detector                 25,000 steps: 400k images, ~350k object views per object (6-8
 #                            targets per image).
@@ -40,7 +41,10 @@ elif [ -f "$snapshot" ]; then
 else
     synth_train
     case $method in
-        ncf | bl-full | bl-visib)
+        ncf)
+            train_pose ncf "$run" 150000 --preset zoom-lite0 --val-every 2500 \
+                --near-weight 0.1 --time-limit "$(minutes_left)" ;;
+        bl-full | bl-visib)
             train_pose "$method" "$run" 150000 --preset zoom-lite0 --val-every 2500 \
                 --time-limit "$(minutes_left)" ;;
         detector)

@@ -43,7 +43,11 @@ their centroid, median over the targets): a fit to points bunched on one part of
 is poorly conditioned however right they are.
 
 One field evaluation per target (~1 s on one core); the draw's data/ must hold depth/ and
-mask_visib/ (``ncf demo`` writes them).
+mask_visib/ (``ncf demo`` writes them). Any BOP dataset with depth and visible masks serves
+in place of a draw, e.g. the LM-O renders' held-out split:
+
+    OMP_NUM_THREADS=1 .venv/bin/python experiments/near_surface.py \
+        outputs/lmo_real/tabletop_v2 5 outputs/lmo_real/ship_ncf --split test_synth
 """
 
 from __future__ import annotations
@@ -166,7 +170,8 @@ def field_selections(pts_cam, pts_obj, sdf, field, K, voxel, surface, visible) -
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("demo", type=Path, help="an ncf demo --out folder (its data/)")
+    parser.add_argument("demo", type=Path,
+                        help="an ncf demo --out folder (its data/), or a BOP dataset folder")
     parser.add_argument("obj_id", type=int)
     parser.add_argument("run", type=Path, help="the object's zoom-mode NCF run folder")
     parser.add_argument("--share", type=float, default=None,
@@ -177,7 +182,8 @@ def main() -> None:
     if args.share is not None and not 0.0 < args.share <= 1.0:
         parser.error(f"--share must lie in (0, 1], not {args.share}")
     try:
-        report(args.demo / "data", args.obj_id, args.run, args.share, args.split)
+        root = args.demo / "data" if (args.demo / "data").is_dir() else args.demo
+        report(root, args.obj_id, args.run, args.share, args.split)
     except DataError as error:
         parser.exit(2, f"error: {error}\n")
 

@@ -47,8 +47,7 @@ class LiteFeaturePyramid(nn.Module):
         self.train()  # a new module is in training mode without passing through train()
 
     def forward(self, image: torch.Tensor) -> list[torch.Tensor]:
-        stages = self.backbone.features(image)
-        picked = [stages[i] for i in STAGES]
+        picked = backbone_stages(self.backbone, image)
         x = self.lateral[-1](picked[-1])
         for lateral, feature in zip(self.lateral[-2::-1], picked[-2::-1], strict=True):
             x = lateral(feature) + F.interpolate(x, size=feature.shape[-2:], mode="nearest")
@@ -67,6 +66,21 @@ class LiteFeaturePyramid(nn.Module):
         full = load_pretrained(EfficientNetLite0(), path)
         missing, unexpected = self.backbone.load_state_dict(full.state_dict(), strict=False)
         assert not missing and all(k.split(".")[0] in _CLASSIFIER for k in unexpected)
+
+
+def backbone_stages(backbone: EfficientNetLite0, image: torch.Tensor) -> list[torch.Tensor]:
+    """The backbone's maps at strides 4, 8, 16 and 32 (:data:`STAGES`) of ``image`` (B, 3, H,
+    W), contiguous. On a CPU the backbone runs in float32 on channels-last activations whatever
+    the autocast around it: oneDNN's depthwise convolutions, most of the backbone's time, run
+    (forward and backward) 1.3–50× slower in bfloat16 on channels-first maps, and slower in any
+    other form (bench/kernels.py --depthwise); the maps are the same function, computed without
+    bfloat16's rounding. Elsewhere (CUDA) the autocast around it applies."""
+    if image.device.type != "cpu":
+        stages = backbone.features(image)
+        return [stages[i] for i in STAGES]
+    with torch.autocast("cpu", enabled=False):
+        stages = backbone.features(image.float().contiguous(memory_format=torch.channels_last))
+    return [stages[i].contiguous() for i in STAGES]
 
 
 def image_encoder(cfg: EncoderConfig) -> nn.Module:

@@ -107,3 +107,59 @@ def test_ncf_train_with_a_lite0_preset_and_no_weights_is_one_line_naming_the_com
     assert result.exit_code == 2, result.output
     assert "ncf pretrained" in result.output and "Traceback" not in result.output
     assert not out.exists()
+
+
+def _relative_gap(a: torch.Tensor, b: torch.Tensor) -> float:
+    """max |a − b| over max |b| (a random backbone's maps are ~1e-9 deep in the network)."""
+    a, b = a.detach(), b.detach()
+    return float((a - b).abs().max() / b.abs().max())
+
+
+def _channels_first_stages(backbone: EfficientNetLite0, image: torch.Tensor):
+    """The backbone as it ran before backbone_stages: under the caller's autocast, on
+    channels-first maps."""
+    from ncf.models.pyramid import STAGES
+
+    stages = backbone.features(image)
+    return [stages[i] for i in STAGES]
+
+
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_the_cpu_backbone_runs_in_float32_on_channels_last_maps_whatever_the_autocast(precision):
+    from ncf.models.pyramid import backbone_stages
+
+    torch.manual_seed(0)
+    net = LiteFeaturePyramid(channels=16, groups=8)
+    image = torch.randn(2, 3, 64, 48)
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
+        ours = backbone_stages(net.backbone, image)
+    reference = _channels_first_stages(net.backbone, image)  # float32, no autocast
+    for mine, theirs in zip(ours, reference, strict=True):
+        assert mine.dtype == torch.float32 and mine.is_contiguous()
+        assert _relative_gap(mine, theirs) < 1e-5
+    # bfloat16 channels-first (the old path under autocast) is a different computation: its
+    # maps differ from float32's by bfloat16's rounding, far above the gap above
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        rounded = _channels_first_stages(net.backbone, image)[-1].float()
+    assert _relative_gap(rounded, reference[-1]) > 1e-3
+
+
+def test_the_channels_last_backbone_gives_float32_channels_first_gradients():
+    from ncf.models.pyramid import backbone_stages
+
+    torch.manual_seed(1)
+    image = torch.randn(2, 3, 64, 64)
+    grads = []
+    for stages_of in (backbone_stages, _channels_first_stages):
+        torch.manual_seed(0)  # the same network twice
+        net = LiteFeaturePyramid(channels=16, groups=8)
+        torch.manual_seed(2)
+        weights = [torch.randn(s.shape) for s in _channels_first_stages(net.backbone, image)]
+        net.zero_grad()
+        stages = stages_of(net.backbone, image)
+        sum((s * w).sum() for s, w in zip(stages, weights, strict=True)).backward()
+        grads.append({n: p.grad.clone() for n, p in net.backbone.named_parameters()})
+        assert all(p.is_contiguous() for p in net.backbone.parameters())  # saves as it is
+    ours, reference = grads
+    for name, grad in reference.items():
+        assert _relative_gap(ours[name], grad) < 1e-4, name
