@@ -20,13 +20,13 @@ import json
 import shutil
 from pathlib import Path
 
+from gap_report import LMO_NAMES  # experiments/ is on the path of a script run from it
+
 from ncf.runs import Run, store_weights_in_float16
 
 SHIPPED = Path(__file__).resolve().parents[1] / "ncf" / "weights" / "lmo"
 METHODS = ("ncf", "bl-full", "bl-visib", "detector")
 KEPT = ("config.json", "weights.safetensors", "log.csv", "val.csv")
-LMO_NAMES = {1: "ape", 5: "can", 6: "cat", 8: "driller", 9: "duck", 10: "egg box", 11: "glue",
-             12: "hole punch"}  # fmt: skip
 
 
 def last_row(path: Path) -> dict[str, str]:
