@@ -29,29 +29,35 @@ HIDDEN = 0.2
 NAMES = {"1": "pebble", "2": "box", "3": "can", "4": "ruler"}
 
 
+def evaluation_rows(demo: Path, slug: str, name: str) -> list[dict] | None:
+    """The rows of one method's ``name`` (per_object.json, per_visibility.json) on one draw:
+    from its evaluation on its own objects where there is one, else on all (None when the
+    method did not run there)."""
+    for folder in (demo / "eval" / f"{slug}-own-objects", demo / "eval" / slug):
+        if (folder / name).is_file():
+            return json.loads((folder / name).read_text(encoding="utf-8"))
+    return None
+
+
 def per_object_ar(demo: Path, slug: str) -> dict[str, float]:
     """obj_id → AR of one method on one draw ({} when the method did not run there)."""
-    for folder in (demo / "eval" / f"{slug}-own-objects", demo / "eval" / slug):
-        if (folder / "per_object.json").is_file():
-            rows = json.loads((folder / "per_object.json").read_text(encoding="utf-8"))
-            return {str(row["obj_id"]): float(row["ar"]) for row in rows}
-    return {}
+    rows = evaluation_rows(demo, slug, "per_object.json") or []
+    return {str(row["obj_id"]): float(row["ar"]) for row in rows}
 
 
 def visibility_ar(demo: Path, slug: str) -> tuple[dict[str, float], dict[str, int]] | None:
     """({"hidden", "seen"}: AR, {...}: instances) of one method on one draw, the per-visibility
     bins below and above :data:`HIDDEN` pooled by instances (None when it did not run)."""
-    for folder in (demo / "eval" / f"{slug}-own-objects", demo / "eval" / slug):
-        path = folder / "per_visibility.json"
-        if path.is_file():
-            sums, counts = {"hidden": 0.0, "seen": 0.0}, {"hidden": 0, "seen": 0}
-            for row in json.loads(path.read_text(encoding="utf-8")):
-                high = float(str(row["visibility"]).split("-")[1])
-                part = "hidden" if high <= HIDDEN + 1e-9 else "seen"
-                sums[part] += float(row["ar"]) * int(row["instances"])
-                counts[part] += int(row["instances"])
-            return {k: sums[k] / counts[k] if counts[k] else float("nan") for k in sums}, counts
-    return None
+    rows = evaluation_rows(demo, slug, "per_visibility.json")
+    if rows is None:
+        return None
+    sums, counts = {"hidden": 0.0, "seen": 0.0}, {"hidden": 0, "seen": 0}
+    for row in rows:
+        high = float(str(row["visibility"]).split("-")[1])
+        part = "hidden" if high <= HIDDEN + 1e-9 else "seen"
+        sums[part] += float(row["ar"]) * int(row["instances"])
+        counts[part] += int(row["instances"])
+    return {k: sums[k] / counts[k] if counts[k] else float("nan") for k in sums}, counts
 
 
 def occlusion_table(demos: list[Path]) -> str:

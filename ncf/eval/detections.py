@@ -84,12 +84,14 @@ class DetectionScores:
 @dataclass
 class TargetImage:
     """One image with targets, as both evaluations read it: its GT instances (annotations and
-    scene_gt_info entries, by index), the valid ones (the ``quota[obj_id]`` most visible of
-    each target object, most visible first), and its detections, best first."""
+    scene_gt_info entries, by index; ``by_visibility``: their indices, most visible first), the
+    valid ones (the ``quota[obj_id]`` most visible of each target object, most visible first),
+    and its detections, best first."""
 
     quota: dict[int, int]
     gts: list
     infos: list
+    by_visibility: list[int]
     valid: list[int]
     detections: list[Detection]
 
@@ -117,7 +119,7 @@ def target_images(dataset_root: str | Path, split: str, detections_path: str | P
             if left.get(gts[i].obj_id, 0) > 0:
                 left[gts[i].obj_id] -= 1
                 valid.append(i)
-        yield TargetImage(quota, gts, infos, valid, images.get((scene_id, im_id), []))
+        yield TargetImage(quota, gts, infos, order, valid, images.get((scene_id, im_id), []))
 
 
 def evaluate_detections(dataset_root: str | Path, split: str, detections_path: str | Path,
@@ -197,8 +199,7 @@ def precision_recall(dataset_root: str | Path, split: str, detections_path: str 
     for image in target_images(dataset_root, split, detections_path, targets_path):
         gts, infos, valid = image.gts, image.infos, set(image.valid)
         instances += len(valid)
-        by_visibility = sorted(range(len(gts)), key=lambda i: -infos[i].visib_fract)
-        annotated = [i for i in by_visibility if gts[i].obj_id in image.quota]
+        annotated = [i for i in image.by_visibility if gts[i].obj_id in image.quota]
         found = [d for d in image.detections if d.obj_id in image.quota]
         matched = greedy_match(found, [(gts[i].obj_id, infos[i].bbox_obj) for i in annotated])
         marks = {id(det): 1 if annotated[g] in valid else -1 for g, det in matched.items()}
