@@ -17,9 +17,19 @@
 # EVERY_HOURS of training behind, default 6: a snapshot of these networks is ~25 MB, three of
 # them behind the NCF's ~17 hours, ~75 MB of history; commit it with its README line).
 # Learning-curve points on the real images: experiments/lmo_gap.sh ship_detector ship_ncf.
-#   LMO=path/to/lmo [SNAPSHOT=1] [EVERY_HOURS=6] experiments/lmo_ship.sh METHOD [MINUTES]
+# PHOTOS=folder (e.g. ~/.cache/ncf/photos after `ncf photos`): the same recipe on renders whose
+# tables and backgrounds are that folder's photographs and textures (tabletop_photos; run
+# ship_METHOD_photos, snapshot lmo_METHOD_photos): the textures lever, experiments/lmo_textures.sh.
+#   LMO=path/to/lmo [SNAPSHOT=1] [EVERY_HOURS=6] [PHOTOS=folder] experiments/lmo_ship.sh METHOD \
+#       [MINUTES]
 set -euo pipefail
 SCENES=tabletop
+variant=
+if [ -n "${PHOTOS:-}" ]; then
+    [ -d "$PHOTOS" ] || { echo "error: PHOTOS=$PHOTOS: not a folder (run ncf photos)" >&2; exit 2; }
+    DATA=outputs/lmo_real/tabletop_photos BACKGROUNDS=$PHOTOS
+    variant=_photos
+fi
 source "$(dirname "$0")/lmo_common.sh"
 method=${1:?usage: experiments/lmo_ship.sh ncf|bl-full|bl-visib|detector [MINUTES]}
 case $method in
@@ -29,8 +39,8 @@ case $method in
         exit 2 ;;
 esac
 deadline=$(($(date +%s) + ${2:-150} * 60))
-run=$out/ship_$method
-snapshot=runs/unfinished/lmo_$method.safetensors
+run=$out/ship_$method$variant
+snapshot=runs/unfinished/lmo_$method$variant.safetensors
 # minutes_left: what is left of the script's MINUTES, for --time-limit.
 minutes_left() { awk -v s=$((deadline - $(date +%s))) 'BEGIN { printf "%.2f", (s > 6 ? s : 6) / 60 }'; }
 if [ -f "$run/state.safetensors" ]; then
