@@ -18,6 +18,12 @@
 set -euo pipefail
 here=$(dirname "$0")
 method=${1:?usage: experiments/lmo_textures.sh ncf|detector|cross [MINUTES]}
+case $method in
+    ncf | detector | cross) ;;
+    *)
+        echo "error: METHOD=$method: ncf, detector or cross" >&2
+        exit 2 ;;
+esac
 photos=${PHOTOS:-${NCF_CACHE:-$HOME/.cache/ncf}/photos}
 if [ "$method" = cross ]; then
     SCENES=tabletop
@@ -69,7 +75,4 @@ case $method in
          detect_and_evaluate "$run" "$out/ship_detector_photos_test-synth.json" "$data" \
              test_synth "$data/test_synth_targets_bop19.json" \
              "$out/eval/ship_detector_photos_test-synth") ;;
-    *)
-        echo "error: METHOD=$method: ncf, detector or cross" >&2
-        exit 2 ;;
 esac
