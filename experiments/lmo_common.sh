@@ -29,6 +29,14 @@ case ${SCENES:-scatter} in
         echo "error: SCENES=${SCENES}: scatter or tabletop" >&2
         exit 2 ;;
 esac
+# PHOTOS=folder (e.g. ~/.cache/ncf/photos after `ncf photos`): the same scenes with that folder's
+# photographs and textures as the photo crops, in their own data folder (tabletop_photos); the
+# scripts name its runs and snapshots with $variant (the textures lever, lmo_textures.sh).
+variant=
+if [ -n "${PHOTOS:-}" ]; then
+    [ -d "$PHOTOS" ] || { echo "error: PHOTOS=$PHOTOS: not a folder (run ncf photos)" >&2; exit 2; }
+    data=$out/tabletop_photos BACKGROUNDS=$PHOTOS variant=_photos
+fi
 data=${DATA:-$data}
 # BACKGROUNDS=folder: the renders' photographs and textures come from there (ncf synth
 # --backgrounds; e.g. ~/.cache/ncf/photos after `ncf photos`) instead of scikit-image's few.

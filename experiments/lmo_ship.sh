@@ -18,18 +18,13 @@
 # them behind the NCF's ~17 hours, ~75 MB of history; commit it with its README line).
 # Learning-curve points on the real images: experiments/lmo_gap.sh ship_detector ship_ncf.
 # PHOTOS=folder (e.g. ~/.cache/ncf/photos after `ncf photos`): the same recipe on renders whose
-# tables and backgrounds are that folder's photographs and textures (tabletop_photos; run
-# ship_METHOD_photos, snapshot lmo_METHOD_photos): the textures lever, experiments/lmo_textures.sh.
+# tables and backgrounds are that folder's photographs and textures (lmo_common.sh: data
+# tabletop_photos, run ship_METHOD_photos, snapshot lmo_METHOD_photos): the textures lever,
+# experiments/lmo_textures.sh.
 #   LMO=path/to/lmo [SNAPSHOT=1] [EVERY_HOURS=6] [PHOTOS=folder] experiments/lmo_ship.sh METHOD \
 #       [MINUTES]
 set -euo pipefail
 SCENES=tabletop
-variant=
-if [ -n "${PHOTOS:-}" ]; then
-    [ -d "$PHOTOS" ] || { echo "error: PHOTOS=$PHOTOS: not a folder (run ncf photos)" >&2; exit 2; }
-    DATA=outputs/lmo_real/tabletop_photos BACKGROUNDS=$PHOTOS
-    variant=_photos
-fi
 source "$(dirname "$0")/lmo_common.sh"
 method=${1:?usage: experiments/lmo_ship.sh ncf|bl-full|bl-visib|detector [MINUTES]}
 case $method in

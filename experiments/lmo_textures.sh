@@ -25,51 +25,48 @@ case $method in
         exit 2 ;;
 esac
 photos=${PHOTOS:-${NCF_CACHE:-$HOME/.cache/ncf}/photos}
+export SCENES=tabletop
 if [ "$method" = cross ]; then
-    SCENES=tabletop
+    PHOTOS=
     source "$here/lmo_common.sh"
     cross=$out/textures_cross
     plain=$out/tabletop_v2 textured=$out/tabletop_photos
     for run in ship_ncf ship_ncf_photos ship_detector ship_detector_photos; do
         [ -f "$out/$run/weights.safetensors" ] || { echo "error: $out/$run: no run" >&2; exit 2; }
     done
-    # NCF through GT boxes on the other render's held-out images
-    estimate_and_evaluate "$cross/eval" "$textured" test_synth \
-        "$cross/shipncfgt_lmosynth-test-synth.csv" --run "$out/ship_ncf" --detections gt
-    estimate_and_evaluate "$cross/eval" "$plain" test_synth \
-        "$cross/shipncfphotosgt_lmosynth-test-synth.csv" --run "$out/ship_ncf_photos" \
-        --detections gt
-    # each detector on both renders' held-out images (its own one's: as the other's, for one table)
-    detect_and_evaluate "$out/ship_detector" "$cross/shipdetector_on_v2-test-synth.json" \
-        "$plain" test_synth "$plain/test_synth_targets_bop19.json" \
-        "$cross/eval/shipdetector_on_v2-test-synth"
-    detect_and_evaluate "$out/ship_detector" "$cross/shipdetector_on_photos-test-synth.json" \
-        "$textured" test_synth "$textured/test_synth_targets_bop19.json" \
-        "$cross/eval/shipdetector_on_photos-test-synth"
-    detect_and_evaluate "$out/ship_detector_photos" \
-        "$cross/shipdetectorphotos_on_v2-test-synth.json" "$plain" test_synth \
-        "$plain/test_synth_targets_bop19.json" \
-        "$cross/eval/shipdetectorphotos_on_v2-test-synth"
-    # each NCF through each detector on the real images (photos through photos is
-    # lmo_checkpoint.sh's)
-    estimate_and_evaluate "$cross/eval" "$lmo" test "$cross/shipncfdetship_lmo-test.csv" \
-        --run "$out/ship_ncf" --run "$out/ship_detector"
-    estimate_and_evaluate "$cross/eval" "$lmo" test "$cross/shipncfdetphotos_lmo-test.csv" \
-        --run "$out/ship_ncf" --run "$out/ship_detector_photos"
-    estimate_and_evaluate "$cross/eval" "$lmo" test "$cross/shipncfphotosdetship_lmo-test.csv" \
-        --run "$out/ship_ncf_photos" --run "$out/ship_detector"
+    # gt_boxes NCF DATA NAME: the NCF through GT boxes on a render's held-out images
+    gt_boxes() {
+        estimate_and_evaluate "$cross/eval" "$2" test_synth "$cross/${3}_lmosynth-test-synth.csv" \
+            --run "$out/$1" --detections gt
+    }
+    # recall DETECTOR DATA NAME: the detector's box recall on a render's held-out images
+    recall() {
+        detect_and_evaluate "$out/$1" "$cross/$3.json" "$2" test_synth \
+            "$2/test_synth_targets_bop19.json" "$cross/eval/$3"
+    }
+    # real NCF DETECTOR NAME: the NCF through the detector on the real images
+    real() {
+        estimate_and_evaluate "$cross/eval" "$lmo" test "$cross/${3}_lmo-test.csv" \
+            --run "$out/$1" --run "$out/$2"
+    }
+    gt_boxes ship_ncf "$textured" shipncfgt
+    gt_boxes ship_ncf_photos "$plain" shipncfphotosgt
+    recall ship_detector "$plain" shipdetector_on_v2-test-synth
+    recall ship_detector "$textured" shipdetector_on_photos-test-synth
+    recall ship_detector_photos "$plain" shipdetectorphotos_on_v2-test-synth
+    # (the textured NCF through the textured detector is lmo_checkpoint.sh's)
+    real ship_ncf ship_detector shipncfdetship
+    real ship_ncf ship_detector_photos shipncfdetphotos
+    real ship_ncf_photos ship_detector shipncfphotosdetship
     exit 0
 fi
-[ -d "$photos" ] || { echo "error: $photos not found (run ncf photos first)" >&2; exit 2; }
-PHOTOS=$photos "$here/lmo_ship.sh" "$method" "${2:-150}"
+export PHOTOS=$photos
+"$here/lmo_ship.sh" "$method" "${2:-150}"
 case $method in
-    ncf)
-        DATA=outputs/lmo_real/tabletop_photos BACKGROUNDS=$photos SCENES=tabletop \
-            DETECTOR=ship_detector_photos "$here/lmo_checkpoint.sh" ship_ncf_photos ;;
+    ncf) DETECTOR=ship_detector_photos "$here/lmo_checkpoint.sh" ship_ncf_photos ;;
     detector)
-        (DATA=outputs/lmo_real/tabletop_photos BACKGROUNDS=$photos SCENES=tabletop
-         source "$here/lmo_common.sh"
-         run=$out/ship_detector_photos
+        (source "$here/lmo_common.sh"
+         run=$out/ship_detector$variant
          detect_and_evaluate "$run" "$out/ship_detector_photos_lmo-test.json" "$lmo" test \
              "$lmo/test_targets_bop19.json" "$out/eval/ship_detector_photos_lmo-test"
          detect_and_evaluate "$run" "$out/ship_detector_photos_test-synth.json" "$data" \
